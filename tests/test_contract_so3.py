@@ -9,7 +9,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from gcs.offboard.so3 import (
+from contract.so3 import (
     exp_so3,
     hat,
     is_rotation,
