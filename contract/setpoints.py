@@ -70,7 +70,7 @@ _KINDS: dict[type, str] = {
     PositionSetpoint: "position",
     AttitudeSetpoint: "attitude",
     RateSetpoint: "rate",
-    ThrustMomentSetpoint: "thrust-moment",
+    ThrustMomentSetpoint: "thrust_moment",
 }
 SETPOINT_KINDS: tuple[str, ...] = (*_KINDS.values(), "none")
 """Every name ``setpoint_kind`` returns."""
@@ -78,7 +78,7 @@ SETPOINT_KINDS: tuple[str, ...] = (*_KINDS.values(), "none")
 
 def setpoint_kind(sp: Setpoint | None) -> str:
     """Short name of a setpoint's kind for records and logs: velocity | position | attitude |
-    rate | thrust-moment | none."""
+    rate | thrust_moment | none."""
     if sp is None:
         return "none"
     try:

@@ -34,20 +34,18 @@ from __future__ import annotations
 import math
 from collections import deque
 from dataclasses import dataclass, field
-from enum import Enum, IntEnum
+from enum import IntEnum
 from typing import Any, Protocol
 
 import numpy as np
 
 from airframe.param_meta import PARAM_META
+from contract.modes import FlightMode, LandedState
 from sim_bridge import flight_tasks
 from sim_bridge.geodetic import GeodeticOrigin, geodetic_to_ned, ned_to_geodetic
 from sim_bridge.setpoints import (
-    AttitudeSetpoint,
     PositionSetpoint,
-    RateSetpoint,
     Setpoint,
-    ThrustMomentSetpoint,
     VelocitySetpoint,
 )
 from sim_bridge.state import VehicleState
@@ -96,64 +94,6 @@ class Severity(IntEnum):
     NOTICE = 5
     INFO = 6
     DEBUG = 7
-
-
-class LandedState(IntEnum):
-    """MAVLink MAV_LANDED_STATE."""
-
-    UNDEFINED = 0
-    ON_GROUND = 1
-    IN_AIR = 2
-    TAKEOFF = 3
-    LANDING = 4
-
-
-class FlightMode(Enum):
-    """PX4 flight modes as (main mode, sub mode) of PX4's custom_mode."""
-
-    MANUAL = (1, 0)
-    ALTCTL = (2, 0)
-    POSCTL = (3, 0)
-    READY = (4, 1)
-    TAKEOFF = (4, 2)
-    HOLD = (4, 3)
-    MISSION = (4, 4)
-    RTL = (4, 5)
-    LAND = (4, 6)
-    ACRO = (5, 0)
-    OFFBOARD = (6, 0)
-    STABILIZED = (7, 0)
-
-    @property
-    def main_mode(self) -> int:
-        """PX4 main mode number."""
-        return self.value[0]
-
-    @property
-    def sub_mode(self) -> int:
-        """PX4 sub mode number (AUTO sub modes; 0 otherwise)."""
-        return self.value[1]
-
-    @property
-    def custom_mode(self) -> int:
-        """HEARTBEAT custom_mode: (main << 16) | (sub << 24)."""
-        return (self.main_mode << 16) | (self.sub_mode << 24)
-
-    @classmethod
-    def from_px4(cls, main_mode: int, sub_mode: int = 0) -> FlightMode | None:
-        """The mode PX4 means by (main, sub); None if unknown. Non-AUTO sub modes are ignored."""
-        main_mode = int(main_mode)
-        if main_mode != 4:
-            sub_mode = 0
-        for mode in cls:
-            if mode.value == (main_mode, int(sub_mode)):
-                return mode
-        return None
-
-    @classmethod
-    def from_custom_mode(cls, custom_mode: int) -> FlightMode | None:
-        """Decode a HEARTBEAT custom_mode."""
-        return cls.from_px4((int(custom_mode) >> 16) & 0xFF, (int(custom_mode) >> 24) & 0xFF)
 
 
 STICK_MODES = frozenset(
@@ -1352,18 +1292,3 @@ class Autopilot:
         if meta is not None:
             return float(meta.default)
         raise KeyError(f"autopilot needs parameter {name!r}, absent from the vehicle's parameters")
-
-
-def setpoint_kind(sp: Setpoint | None) -> str:
-    """Short name of a setpoint kind: velocity | position | attitude | rate | thrust_moment."""
-    if isinstance(sp, VelocitySetpoint):
-        return "velocity"
-    if isinstance(sp, PositionSetpoint):
-        return "position"
-    if isinstance(sp, AttitudeSetpoint):
-        return "attitude"
-    if isinstance(sp, RateSetpoint):
-        return "rate"
-    if isinstance(sp, ThrustMomentSetpoint):
-        return "thrust_moment"
-    return "none"

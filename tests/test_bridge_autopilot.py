@@ -84,15 +84,12 @@ class Sim:
         return np.asarray(self.core.truth.pos_ned_m)
 
 
-def test_px4_custom_mode_numbers():
-    assert FlightMode.OFFBOARD.custom_mode == 393216
-    assert FlightMode.HOLD.custom_mode == 50593792
-    assert FlightMode.TAKEOFF.custom_mode == 33816576
-    assert FlightMode.LAND.custom_mode == 100925440
-    assert FlightMode.RTL.custom_mode == 84148224
-    assert FlightMode.MISSION.custom_mode == 67371008
-    assert FlightMode.from_custom_mode(393216) is FlightMode.OFFBOARD
-    assert FlightMode.from_px4(4, 9) is None
+def test_modes_px4_defines_but_the_simulator_does_not_fly_are_denied():
+    # custom_mode numbers are checked in tests/test_contract_modes_setpoints.py
+    sim = Sim()
+    assert sim.ap.set_mode(0.0, 4, 9).result == CommandResult.DENIED  # PRECLAND
+    assert sim.ap.set_mode(0.0, 4, 99).result == CommandResult.DENIED  # no such mode
+    assert sim.ap.mode is FlightMode.HOLD
 
 
 def test_arming_rules_takeoff_hold_land_disarm():

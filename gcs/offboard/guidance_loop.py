@@ -666,7 +666,7 @@ class GuidanceLoop:
             return self._end(
                 now_s,
                 Action.STOP_STREAMING,
-                f"flight mode changed to {snap.flight_mode.value} (pilot or failsafe); "
+                f"flight mode changed to {snap.flight_mode.label} (pilot or failsafe); "
                 "stopped streaming, not fighting it",
             )
         if not snap.armed and snap.t_s > started:

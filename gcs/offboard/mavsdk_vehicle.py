@@ -330,17 +330,11 @@ class MavsdkVehicle:
         self._state["armed"] = bool(armed)
 
     def _on_mode(self, mode: Any) -> None:
-        try:
-            self._state["flight_mode"] = FlightMode(mode.name)
-        except ValueError:
-            self._state["flight_mode"] = FlightMode.UNKNOWN
+        self._state["flight_mode"] = FlightMode.from_label(getattr(mode, "name", ""))
         self._state["mode_t_s"] = self._now()
 
     def _on_landed(self, landed: Any) -> None:
-        try:
-            self._state["landed_state"] = LandedState(landed.name)
-        except ValueError:
-            self._state["landed_state"] = LandedState.UNKNOWN
+        self._state["landed_state"] = LandedState.from_label(getattr(landed, "name", ""))
 
     def _on_health(self, h: Any) -> None:
         self._state["health"] = Health(

@@ -462,7 +462,7 @@ class MissionRunner:
             phase=phase,
             t_s=snap.t_s,
             message=message,
-            mode=snap.flight_mode.value,
+            mode=snap.flight_mode.label,
             pos_ned_m=snap.pos_ned_m,
             segment_count=len(self.path) if self.path else 0,
         )
@@ -684,7 +684,7 @@ class MissionRunner:
                 await self._safe_hold()
                 return "failed", (
                     f"offboard accepted but the mode never showed OFFBOARD within "
-                    f"{cfg.offboard_timeout_s:g} s (mode {s.flight_mode.value})"
+                    f"{cfg.offboard_timeout_s:g} s (mode {s.flight_mode.label})"
                 )
             await clock.sleep(period)
 
@@ -795,7 +795,7 @@ class MissionRunner:
             phase=phase,
             t_s=snap.t_s,
             message=message,
-            mode=snap.flight_mode.value,
+            mode=snap.flight_mode.label,
             pos_ned_m=snap.pos_ned_m,
             link=link,
             resumable=resumable,
@@ -871,12 +871,12 @@ class MissionRunner:
                     self._set_phase(RunnerPhase.HOLDING, d.reason)
                     return "failsafe", (
                         f"{d.reason}; heartbeats arrive but positions do not: stopped "
-                        f"streaming, vehicle in {self.vehicle.snapshot().flight_mode.value}"
+                        f"streaming, vehicle in {self.vehicle.snapshot().flight_mode.label}"
                     )
             if deadline is not None and now > deadline:
                 return "link-lost", (
                     f"no link for {now - t_stop:.0f} s (limit {cfg.link_wait_s:g} s); "
-                    f"the vehicle's failsafe keeps control (last mode {snap.flight_mode.value})"
+                    f"the vehicle's failsafe keeps control (last mode {snap.flight_mode.label})"
                 )
             await clock.sleep(0.1)
 
@@ -893,8 +893,8 @@ class MissionRunner:
             now = clock.now()
             gap = now - t_stop
             state = (
-                f"vehicle {snap.flight_mode.value}, {'armed' if snap.armed else 'disarmed'}, "
-                f"{snap.landed_state.value.lower().replace('_', ' ')}"
+                f"vehicle {snap.flight_mode.label}, {'armed' if snap.armed else 'disarmed'}, "
+                f"{snap.landed_state.label.lower().replace('_', ' ')}"
             )
             if not snap.armed or snap.landed_state == LandedState.ON_GROUND:
                 self._set_phase(RunnerPhase.DONE, f"link-restored: not resumable ({state})")
@@ -941,7 +941,7 @@ class MissionRunner:
             if deadline is not None and now > deadline:
                 return "link-lost", (
                     f"link restored but no decision within {cfg.link_wait_s:g} s of the loss; "
-                    f"vehicle left in {snap.flight_mode.value}"
+                    f"vehicle left in {snap.flight_mode.label}"
                 )
             await clock.sleep(0.1)
 
@@ -1021,7 +1021,7 @@ class MissionRunner:
         row = TickRecord(
             t_s=now,
             phase=d.phase.value,
-            mode=snap.flight_mode.value,
+            mode=snap.flight_mode.label,
             armed=snap.armed,
             est_n_m=pos[0] if pos else None,
             est_e_m=pos[1] if pos else None,
@@ -1092,7 +1092,7 @@ class MissionRunner:
             mission_progress=row.mission_progress,
             cross_track_m=row.cross_track_m,
             eta_trav_m_s=row.eta_trav_m_s,
-            mode=snap.flight_mode.value,
+            mode=snap.flight_mode.label,
             paused=self.loop.state.paused,
             pos_ned_m=pos,
             decision=d,

@@ -34,6 +34,7 @@ from typing import Any
 from gcs.offboard.vehicle import (
     Battery,
     Clock,
+    FlightMode,
     Health,
     LandedState,
     PositionSetpoint,
@@ -43,10 +44,8 @@ from gcs.offboard.vehicle import (
     VehicleError,
     VehicleSnapshot,
     VelocitySetpoint,
-    flight_mode_from_px4_custom_mode,
     link_lost_refusal,
 )
-from sim_bridge import setpoints as simsp
 from sim_bridge.autopilot import Autopilot
 from sim_bridge.core import SimCore
 from sim_bridge.geodetic import GeodeticOrigin
@@ -175,28 +174,6 @@ class SimClock:
                 await driver
 
 
-_LANDED = {
-    "UNDEFINED": LandedState.UNKNOWN,
-    "ON_GROUND": LandedState.ON_GROUND,
-    "IN_AIR": LandedState.IN_AIR,
-    "TAKEOFF": LandedState.TAKING_OFF,
-    "LANDING": LandedState.LANDING,
-}
-
-
-def to_sim_setpoint(sp: Setpoint) -> simsp.Setpoint:
-    """The sim_bridge setpoint with the same fields as a gcs.offboard.vehicle setpoint."""
-    if isinstance(sp, VelocitySetpoint):
-        return simsp.VelocitySetpoint(sp.vel_ned_m_s, sp.yaw_rad, sp.yaw_rate_rad_s)
-    if isinstance(sp, PositionSetpoint):
-        return simsp.PositionSetpoint(
-            sp.pos_ned_m, sp.vel_ned_m_s, sp.acc_ned_m_s2, sp.yaw_rad, sp.yaw_rate_rad_s
-        )
-    if isinstance(sp, RateSetpoint):
-        return simsp.RateSetpoint(sp.rates_frd_rad_s, sp.thrust_norm)
-    raise TypeError(f"not a setpoint: {type(sp).__name__}")
-
-
 class SimVehicle:
     """The Vehicle protocol over an in-process SimCore + Autopilot (see the module docstring).
 
@@ -240,7 +217,7 @@ class SimVehicle:
         self._next_pos_t = 0.0
         self._next_hb_t = 0.0
         self._next_gcs_hb_t = 0.0
-        self._resend: simsp.Setpoint | None = None
+        self._resend: Setpoint | None = None
         self._resend_last_t = -math.inf
         self._offboard_started_t: float | None = None
         self.emergency_holds = 0
@@ -353,13 +330,13 @@ class SimVehicle:
         ap, core = self.autopilot, self.core
         assert ap is not None and core is not None
         st = self._state
-        mode = flight_mode_from_px4_custom_mode(ap.custom_mode)
+        mode = FlightMode.from_custom_mode(ap.custom_mode)
         st["flight_mode"] = mode
         st["mode_t_s"] = now
         st["heartbeat_t_s"] = now
         st["heartbeats"] = st.get("heartbeats", 0) + 1
         st["armed"] = bool(ap.armed)
-        st["landed_state"] = _LANDED.get(ap.landed_state.name, LandedState.UNKNOWN)
+        st["landed_state"] = LandedState(ap.landed_state)
         sensors = core.sensors_healthy
         st["health"] = Health(
             local_position_ok=bool(core.estimate_valid),
@@ -396,9 +373,9 @@ class SimVehicle:
             omega_frd_rad_s=st.get("omega_frd_rad_s"),
             attitude_t_s=st.get("attitude_t_s"),
             armed=st.get("armed", False),
-            flight_mode=st.get("flight_mode", flight_mode_from_px4_custom_mode(0)),
+            flight_mode=st.get("flight_mode", FlightMode.UNKNOWN),
             mode_t_s=st.get("mode_t_s"),
-            landed_state=st.get("landed_state", LandedState.UNKNOWN),
+            landed_state=st.get("landed_state", LandedState.UNDEFINED),
             health=st.get("health", Health()),
             battery=st.get("battery", Battery()),
             reset_counter=st.get("reset_counter"),
@@ -470,10 +447,11 @@ class SimVehicle:
     async def send_setpoint(self, sp: Setpoint) -> None:
         ap = self._ap("setpoint")
         now = self._clock.now()
-        sim = to_sim_setpoint(sp)
+        if not isinstance(sp, VelocitySetpoint | PositionSetpoint | RateSetpoint):
+            raise TypeError(f"not a setpoint MAVSDK can send: {type(sp).__name__}")
         if not self.link_down(now):
-            ap.offboard_setpoint(now, sim)
-        self._resend = sim
+            ap.offboard_setpoint(now, sp)
+        self._resend = sp
         self._resend_last_t = now
         self.setpoints_sent += 1
 

@@ -229,8 +229,8 @@ class FlightService:
             "position_age_s": _num(snap.position_age_s(snap.t_s)) if snap.pos_t_s else None,
             "yaw_rad": _num(snap.yaw_rad),
             "armed": snap.armed,
-            "mode": snap.flight_mode.value,
-            "landed_state": snap.landed_state.value,
+            "mode": snap.flight_mode.label,
+            "landed_state": snap.landed_state.label,
             "health": {
                 "local_position_ok": h.local_position_ok,
                 "global_position_ok": h.global_position_ok,
