@@ -19,6 +19,8 @@ from typing import Any
 
 import numpy as np
 
+from gcs.offboard.outcome import FlightOutcome
+
 
 @dataclass(frozen=True, slots=True)
 class TickRecord:
@@ -107,14 +109,15 @@ class SegmentSpan:
 class FlightSummary:
     """What a flight came to, for the CLI, the web app and tests.
 
-    outcome: "completed" | "aborted" | "pilot-takeover" | "failsafe" | "failed" | "refused";
+    outcome: a FlightOutcome ("completed" | "aborted" | "pilot-takeover" | "failsafe" |
+    "failed" | "refused" | "link-lost"; a str, so JSON and CSV carry the same strings);
     reason: a sentence saying why. Figures: ticks, duration_s, achieved_rate_hz (follow
     phase), tick interval / loop latency / telemetry-to-setpoint latency percentiles [s],
     cross-track RMS and max [m] against the estimate and (when available) ground truth,
     segments in the order flown, events (time, kind, detail), estimate resets, guard counts.
     """
 
-    outcome: str = "failed"
+    outcome: FlightOutcome = FlightOutcome.FAILED
     reason: str = ""
     ticks: int = 0
     duration_s: float = 0.0
@@ -223,7 +226,7 @@ class FlightRecorder:
 
     def summary(
         self,
-        outcome: str,
+        outcome: FlightOutcome | str,
         reason: str,
         events: list[tuple[float, str, str]],
         estimate_resets: int = 0,
@@ -240,7 +243,7 @@ class FlightRecorder:
         ):
             rate = (self._follow_ticks - 1) / (self._follow_t1 - self._follow_t0)
         return FlightSummary(
-            outcome=outcome,
+            outcome=FlightOutcome(outcome),
             reason=reason,
             ticks=self._ticks,
             duration_s=duration,

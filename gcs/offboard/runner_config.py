@@ -1,0 +1,98 @@
+"""How the mission runner flies: ``RunnerConfig`` (times [s], speeds [m/s], rates [Hz]).
+
+Validated at construction (ValueError naming the field); the runner only reads it.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from contract.telemetry import LINK_LOST_AFTER_S as DEFAULT_LINK_LOST_AFTER_S
+from gcs.mission.geometry import CompiledPath
+from gcs.mission.model import Mission
+from gcs.offboard.guards import SafetyLimits
+from gcs.offboard.guidance_loop import Controller, GuidanceConfig, YawPolicy
+
+AFTER_LINK_RESTORED = ("wait", "resume", "hold", "land", "rtl")
+"""What ``RunnerConfig.after_link_restored`` may say."""
+
+
+@dataclass(frozen=True)
+class RunnerConfig:
+    """How to fly (times [s], speeds [m/s], rates [Hz]).
+
+    rate_hz: guidance loop rate (50 on a wire/UDP, 10 on a radio). controller: "velocity",
+    "trajectory", or a factory ``f(path, mission) -> Controller`` (e.g. attitude-rate).
+    yaw_policy: hold the heading or face along the path. limits: safety limits (None: the
+    mission's geofence with ``default_limits``' speeds and margins). watchdog_margin_s: the
+    watchdog trips when no tick completes within 1/rate_hz + this. transit_speed_m_s: speed
+    of the flight to the path start. wait_disarm: after Land/RTL wait until disarmed.
+    record_path: flight-record CSV (None: no file). phase_lock_lead_s: the loop shifts its
+    ticks to ``lead`` after the expected arrival of the next position sample (gain
+    ``phase_lock_gain`` per tick), which keeps telemetry-to-setpoint latency low when the
+    telemetry and loop rates match; None keeps a free-running timer.
+    link_lost_after_s: no autopilot HEARTBEAT for this long declares the link lost (3.5 s).
+    after_link_restored: what to do once the link is back with the vehicle in the air:
+    "wait" for the operator (``resume_after_link_loss``, land, rtl, hold), or do "resume",
+    "hold", "land" or "rtl" at once. link_wait_s: longest wait for the link to return plus the
+    operator's decision (None: no limit); then the flight ends "link-lost", the vehicle left
+    to its failsafe. telemetry_wait_s: heartbeats back for this long without a position
+    sample means the estimate, not the link, is lost (outcome "failsafe").
+    """
+
+    rate_hz: float = 50.0
+    controller: str | Callable[[CompiledPath, Mission], Controller] = "velocity"
+    yaw_policy: YawPolicy = YawPolicy.HOLD
+    limits: SafetyLimits | None = None
+    default_limits: SafetyLimits = field(default_factory=SafetyLimits)
+    guidance: GuidanceConfig | None = None
+    sequencer_config: Any = None
+    connect_timeout_s: float = 5.0
+    health_timeout_s: float = 30.0
+    takeoff_timeout_s: float = 60.0
+    takeoff_tolerance_m: float = 0.3
+    min_takeoff_alt_m: float = 1.0
+    offboard_stream_s: float = 1.5
+    offboard_timeout_s: float = 6.0
+    transit_speed_m_s: float = 1.0
+    watchdog_margin_s: float = 0.5
+    wait_disarm: bool = True
+    land_timeout_s: float = 120.0
+    record_path: str | Path | None = None
+    fence_step_m: float = 0.25
+    phase_lock_lead_s: float | None = 0.002
+    phase_lock_gain: float = 0.2
+    link_lost_after_s: float = DEFAULT_LINK_LOST_AFTER_S
+    after_link_restored: str = "wait"
+    link_wait_s: float | None = 300.0
+    telemetry_wait_s: float = 1.0
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.rate_hz) and 1.0 <= self.rate_hz <= 500.0):
+            raise ValueError(f"rate_hz must be within 1..500 Hz, got {self.rate_hz}")
+        if isinstance(self.controller, str) and self.controller not in ("velocity", "trajectory"):
+            raise ValueError(
+                f"controller must be 'velocity', 'trajectory' or a factory, got {self.controller!r}"
+            )
+        for name in (
+            "watchdog_margin_s",
+            "transit_speed_m_s",
+            "offboard_stream_s",
+            "link_lost_after_s",
+            "telemetry_wait_s",
+        ):
+            if not getattr(self, name) > 0.0:
+                raise ValueError(f"RunnerConfig.{name} must be > 0")
+        if self.after_link_restored not in AFTER_LINK_RESTORED:
+            raise ValueError(
+                f"RunnerConfig.after_link_restored must be one of {', '.join(AFTER_LINK_RESTORED)}"
+                f", got {self.after_link_restored!r}"
+            )
+        if self.link_wait_s is not None and not self.link_wait_s > 0.0:
+            raise ValueError(
+                f"RunnerConfig.link_wait_s must be > 0 or None, got {self.link_wait_s}"
+            )
