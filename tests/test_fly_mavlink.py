@@ -21,6 +21,7 @@ import pytest
 os.environ.setdefault("MAVLINK20", "1")
 from pymavlink import mavutil  # noqa: E402
 
+from contract.modes import FlightMode  # noqa: E402
 from gcs.cli.fly_cmd import SimBridgeChild, free_udp_port  # noqa: E402
 from gcs.mission.model import SKIP_MISSION_CHECKS, Mission  # noqa: E402
 from gcs.offboard.guidance_loop import GuidanceConfig  # noqa: E402
@@ -30,7 +31,6 @@ from gcs.offboard.mavsdk_vehicle import (
 )
 from gcs.offboard.record import read_record  # noqa: E402
 from gcs.offboard.runner import MissionRunner, RunnerConfig, RunnerPhase  # noqa: E402
-from gcs.offboard.vehicle import FlightMode  # noqa: E402
 
 pytestmark = [pytest.mark.mavlink, pytest.mark.slow]
 

@@ -34,7 +34,6 @@ import threading
 import time
 from collections import deque
 from collections.abc import AsyncIterator, Callable
-from dataclasses import replace
 from typing import Any
 
 from mavsdk.asyncio import ComponentType, Configuration, Mavsdk, MavsdkConnectionError
@@ -50,23 +49,18 @@ from mavsdk.plugins.offboard import (
     VelocityNedYaw,
 )
 
-from gcs.geodetic import GeodeticOrigin, geodetic_to_ned
-from gcs.offboard.vehicle import (
+from contract.geodetic import GeodeticError, GeodeticOrigin, geodetic_to_ned
+from contract.modes import FlightMode, LandedState
+from contract.setpoints import PositionSetpoint, RateSetpoint, Setpoint, VelocitySetpoint
+from contract.telemetry import (
     Battery,
-    Clock,
-    FlightMode,
     Health,
-    LandedState,
-    PositionSetpoint,
-    RateSetpoint,
-    Setpoint,
     StatusMessage,
-    VehicleConnectError,
-    VehicleError,
     VehicleSnapshot,
-    VelocitySetpoint,
     link_lost_refusal,
 )
+from gcs.offboard.snapshot_parts import snapshot_from_parts
+from gcs.offboard.vehicle import Clock, VehicleConnectError, VehicleError
 
 log = logging.getLogger(__name__)
 
@@ -377,7 +371,11 @@ class MavsdkVehicle:
         alt = _finite_or_none(g.absolute_altitude_m)
         if lat is None or lon is None or alt is None:
             return
-        self._state["truth_pos_ned_m"] = geodetic_to_ned(lat, lon, alt, self._origin)
+        try:
+            truth = geodetic_to_ned(self._origin, lat, lon, alt)
+        except GeodeticError:
+            return  # out of range (finite, but not a position): no ground truth this time
+        self._state["truth_pos_ned_m"] = truth
         self._state["truth_t_s"] = self._now()
 
     def _on_connected(self, connected: bool) -> None:
@@ -415,31 +413,7 @@ class MavsdkVehicle:
     # -- snapshot ---------------------------------------------------------------------------
     def snapshot(self) -> VehicleSnapshot:
         """The latest telemetry (never blocks)."""
-        st = self._state
-        snap = VehicleSnapshot(t_s=self._now(), status_texts=tuple(self._status))
-        keys = {
-            "connected",
-            "pos_ned_m",
-            "vel_ned_m_s",
-            "pos_t_s",
-            "position_samples",
-            "yaw_rad",
-            "q_wxyz",
-            "omega_frd_rad_s",
-            "attitude_t_s",
-            "armed",
-            "flight_mode",
-            "mode_t_s",
-            "landed_state",
-            "health",
-            "battery",
-            "reset_counter",
-            "truth_pos_ned_m",
-            "truth_t_s",
-            "heartbeat_t_s",
-            "heartbeats",
-        }
-        return replace(snap, **{k: v for k, v in st.items() if k in keys})
+        return snapshot_from_parts(self._now(), self._state, self._status)
 
     def recent_status(self, since_s: float) -> list[str]:
         """Status texts that arrived at or after since_s [clock s]."""

@@ -31,21 +31,17 @@ from collections import deque
 from collections.abc import Callable
 from typing import Any
 
-from gcs.offboard.vehicle import (
+from contract.modes import FlightMode, LandedState
+from contract.setpoints import PositionSetpoint, RateSetpoint, Setpoint, VelocitySetpoint
+from contract.telemetry import (
     Battery,
-    Clock,
-    FlightMode,
     Health,
-    LandedState,
-    PositionSetpoint,
-    RateSetpoint,
-    Setpoint,
     StatusMessage,
-    VehicleError,
     VehicleSnapshot,
-    VelocitySetpoint,
     link_lost_refusal,
 )
+from gcs.offboard.snapshot_parts import snapshot_from_parts
+from gcs.offboard.vehicle import Clock, VehicleError
 from sim_bridge.autopilot import Autopilot
 from sim_bridge.core import SimCore
 from sim_bridge.geodetic import GeodeticOrigin
@@ -351,7 +347,7 @@ class SimVehicle:
         # MAVSDK stops its re-send once heartbeats say "not offboard" 3 s after start().
         if (
             self._resend is not None
-            and mode.value != "OFFBOARD"
+            and mode != FlightMode.OFFBOARD
             and self._offboard_started_t is not None
             and now - self._offboard_started_t > MAVSDK_OFFBOARD_STOP_AFTER_S
         ):
@@ -360,31 +356,8 @@ class SimVehicle:
 
     # -- snapshot ---------------------------------------------------------------------------
     def snapshot(self) -> VehicleSnapshot:
-        st = self._state
-        return VehicleSnapshot(
-            t_s=self._clock.now(),
-            connected=st.get("connected", False),
-            pos_ned_m=st.get("pos_ned_m"),
-            vel_ned_m_s=st.get("vel_ned_m_s"),
-            pos_t_s=st.get("pos_t_s"),
-            position_samples=st.get("position_samples", 0),
-            yaw_rad=st.get("yaw_rad"),
-            q_wxyz=st.get("q_wxyz"),
-            omega_frd_rad_s=st.get("omega_frd_rad_s"),
-            attitude_t_s=st.get("attitude_t_s"),
-            armed=st.get("armed", False),
-            flight_mode=st.get("flight_mode", FlightMode.UNKNOWN),
-            mode_t_s=st.get("mode_t_s"),
-            landed_state=st.get("landed_state", LandedState.UNDEFINED),
-            health=st.get("health", Health()),
-            battery=st.get("battery", Battery()),
-            reset_counter=st.get("reset_counter"),
-            truth_pos_ned_m=st.get("truth_pos_ned_m"),
-            truth_t_s=st.get("truth_t_s"),
-            status_texts=tuple(self._status),
-            heartbeat_t_s=st.get("heartbeat_t_s"),
-            heartbeats=st.get("heartbeats", 0),
-        )
+        """The latest telemetry (never blocks)."""
+        return snapshot_from_parts(self._clock.now(), self._state, self._status)
 
     # -- commands ---------------------------------------------------------------------------
     def _ap(self, action: str) -> Autopilot:

@@ -20,9 +20,11 @@ import math
 from collections.abc import Callable
 from typing import Any, Protocol
 
+from contract.setpoints import PositionSetpoint, VelocitySetpoint
 from gcs.offboard.guidance_loop import Phase
+from gcs.offboard.outcome import FlightOutcome
 from gcs.offboard.runner import MissionRunner, RunnerConfig, RunnerStatus
-from gcs.offboard.vehicle import PositionSetpoint, Vehicle, VelocitySetpoint
+from gcs.offboard.vehicle import Vehicle
 from gcs.scenario.model import Scenario
 from gcs.scenario.schedule import TimedAction, apply, timeline
 from gcs.scenario.trace import Trace, TraceBuilder
@@ -188,7 +190,7 @@ async def fly_with_runner(
         with contextlib.suppress(asyncio.CancelledError):
             await task
     hooks.poll_events(builder, vtime())
-    if summary.outcome == "refused":
+    if summary.outcome == FlightOutcome.REFUSED:
         raise ScenarioRunError(f"the runner refused the flight: {summary.reason}")
     ended_by = state["ended_by"]
     if not ended_by:

@@ -23,8 +23,10 @@ from collections.abc import Callable
 from dataclasses import replace
 from typing import Any
 
+from contract.telemetry import LINK_LOST_AFTER_S, VehicleSnapshot
 from gcs.mission.model import Mission
 from gcs.offboard.mavsdk_vehicle import MavsdkVehicle
+from gcs.offboard.outcome import FlightOutcome
 from gcs.offboard.runner import (
     LinkLostError,
     MissionRunner,
@@ -32,7 +34,7 @@ from gcs.offboard.runner import (
     RunnerConfig,
     RunnerPhase,
 )
-from gcs.offboard.vehicle import LINK_LOST_AFTER_S, Vehicle, VehicleError, VehicleSnapshot
+from gcs.offboard.vehicle import Vehicle, VehicleError
 from gcs.web.sim_child import SimChild
 
 log = logging.getLogger(__name__)
@@ -336,11 +338,11 @@ class FlightService:
         try:
             summary = await runner.run()
         except asyncio.CancelledError:
-            self.last_summary = {"outcome": "aborted", "reason": "server stopping"}
+            self.last_summary = {"outcome": FlightOutcome.ABORTED, "reason": "server stopping"}
             raise
         except Exception as e:  # the runner reports flight outcomes; this is a defect
             log.exception("mission runner crashed")
-            self.last_summary = {"outcome": "failed", "reason": f"runner error: {e}"}
+            self.last_summary = {"outcome": FlightOutcome.FAILED, "reason": f"runner error: {e}"}
             return
         self.last_summary = summary.to_dict()
         log.info("flight ended: %s (%s)", summary.outcome, summary.reason)
