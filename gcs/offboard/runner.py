@@ -404,7 +404,7 @@ class MissionRunner:
         ctx.status = tick_status(row, d, snap, now, len(self.path), self.loop.state.paused)
         ctx.report()
 
-    def summarize(self, outcome: str, reason: str) -> FlightSummary:
+    def summarize(self, outcome: FlightOutcome | str, reason: str) -> FlightSummary:
         """The FlightSummary so far with this outcome and reason (also after a cancel)."""
         resets = self.loop.state.resets if self.loop is not None else 0
         events = sorted(self._ctx.events, key=lambda e: e[0])
