@@ -29,7 +29,7 @@ os.environ.setdefault("MAVLINK20", "1")
 
 from pymavlink.dialects.v20 import common as mavlink  # noqa: E402
 
-from sim_bridge.mavlink_endpoint import NORMAL_RATES_HZ, ONBOARD_RATES_HZ  # noqa: E402
+from sim_bridge.mavlink import NORMAL_RATES_HZ, ONBOARD_RATES_HZ  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[1]
 CHANGED_RATES_HZ = {"LOCAL_POSITION_NED": 50.0, "ODOMETRY": 50.0}

@@ -14,8 +14,8 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from sim_bridge.geodetic import GeodeticError, parse_origin
-from sim_bridge.mavlink_endpoint import (
+from contract.geodetic import GeodeticError, parse_origin
+from sim_bridge.mavlink import (
     API_PORT_BASE,
     GCS_PORT_BASE,
     PX4_SITL_HOME,

@@ -264,6 +264,6 @@ class Sampler:
 
 def truth_ned(gt, origin) -> tuple[float, float, float]:
     """A MAVSDK GroundTruth (HIL_STATE_QUATERNION) in the bridge's local NED frame [m]."""
-    from sim_bridge.geodetic import geodetic_to_ned
+    from contract.geodetic import geodetic_to_ned
 
     return geodetic_to_ned(origin, gt.latitude_deg, gt.longitude_deg, gt.absolute_altitude_m)

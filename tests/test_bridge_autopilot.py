@@ -9,6 +9,9 @@ import numpy as np
 import pytest
 
 from airframe.params import load_vehicle_params
+from contract.geodetic import GeodeticOrigin, ned_to_geodetic
+from contract.modes import FlightMode, LandedState
+from contract.setpoints import PositionSetpoint, VelocitySetpoint
 from sim_bridge.autopilot import (
     NAV_DELAY,
     NAV_LAND,
@@ -17,17 +20,13 @@ from sim_bridge.autopilot import (
     NAV_WAYPOINT,
     Autopilot,
     CommandResult,
-    FlightMode,
-    LandedState,
-    MissionError,
     MissionItem,
     MissionResult,
     MissionState,
+    MissionUploadError,
     validate_mission,
 )
 from sim_bridge.core import SimCore
-from sim_bridge.geodetic import GeodeticOrigin, ned_to_geodetic
-from sim_bridge.setpoints import PositionSetpoint, VelocitySetpoint
 from sim_bridge.world import load_world
 
 ORIGIN = GeodeticOrigin(47.397742, 8.545594, 488.0)
@@ -225,17 +224,17 @@ def _wp(seq: int, north: float, east: float, alt: float, cmd: int = NAV_WAYPOINT
 
 
 def test_mission_validation_refuses_what_px4_refuses():
-    with pytest.raises(MissionError) as err:
+    with pytest.raises(MissionUploadError) as err:
         validate_mission([_wp(0, 1, 1, 2, cmd=NAV_LOITER_TURNS)])
     assert err.value.result is MissionResult.UNSUPPORTED and "LOITER_TURNS" in str(err.value)
     local = MissionItem(0, 1, NAV_WAYPOINT, 0, 0, 0, 0, 1.0, 2.0, -3.0)
-    with pytest.raises(MissionError) as err:
+    with pytest.raises(MissionUploadError) as err:
         validate_mission([local])
     assert err.value.result is MissionResult.UNSUPPORTED_FRAME
-    with pytest.raises(MissionError) as err:
+    with pytest.raises(MissionUploadError) as err:
         validate_mission([_wp(1, 1, 1, 2)])
     assert err.value.result is MissionResult.INVALID_SEQUENCE
-    with pytest.raises(MissionError) as err:
+    with pytest.raises(MissionUploadError) as err:
         validate_mission([MissionItem(0, 6, NAV_WAYPOINT, lat_deg=0.0, lon_deg=0.0, alt_m=3)])
     assert err.value.result is MissionResult.INVALID_PARAM5_X
 

@@ -9,21 +9,21 @@ import math
 import numpy as np
 import pytest
 
-from sim_bridge.autopilot import body_yaw_to_ned
-from sim_bridge.mavlink_endpoint import (
-    BridgeConfig,
-    BridgeConfigError,
-    MavlinkBridge,
-    full_scale_moments_nm,
-    mavlink,
-    parse_serial,
-)
-from sim_bridge.setpoints import (
+from contract.setpoints import (
     AttitudeSetpoint,
     PositionSetpoint,
     RateSetpoint,
     ThrustMomentSetpoint,
     VelocitySetpoint,
+)
+from sim_bridge.mavlink import (
+    BridgeConfig,
+    BridgeConfigError,
+    MavlinkBridge,
+    body_yaw_to_ned,
+    full_scale_moments_nm,
+    mavlink,
+    parse_serial,
 )
 
 NAN = math.nan

@@ -30,8 +30,8 @@ from mavsdk.plugins.telemetry import FlightMode, LandedState
 
 from airframe.params import load_vehicle_params
 from airframe.spec import load_vehicle_spec
-from sim_bridge.autopilot import FlightMode as Px4Mode
-from sim_bridge.mavlink_endpoint import PX4_SITL_HOME, mavlink
+from contract.modes import FlightMode as Px4Mode
+from sim_bridge.mavlink import PX4_SITL_HOME, mavlink
 
 pytestmark = pytest.mark.mavlink
 ORIGIN = PX4_SITL_HOME

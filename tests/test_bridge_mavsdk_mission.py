@@ -18,8 +18,8 @@ from mavsdk.plugins.param import ParamError
 from mavsdk.plugins.telemetry import FlightMode
 
 from airframe.params import load_vehicle_params
-from sim_bridge.geodetic import geodetic_to_ned, ned_to_geodetic
-from sim_bridge.mavlink_endpoint import PX4_SITL_HOME
+from contract.geodetic import geodetic_to_ned, ned_to_geodetic
+from sim_bridge.mavlink import PX4_SITL_HOME
 
 pytestmark = pytest.mark.mavlink
 ORIGIN = PX4_SITL_HOME

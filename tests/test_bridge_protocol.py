@@ -13,8 +13,8 @@ import pytest
 from bridge_fixtures import MavPeer, running_bridge
 
 from airframe.params import float_bits_to_int32, int32_to_float_bits, load_vehicle_params
-from sim_bridge.autopilot import FlightMode
-from sim_bridge.mavlink_endpoint import mavlink
+from contract.modes import FlightMode
+from sim_bridge.mavlink import mavlink
 
 pytestmark = pytest.mark.mavlink
 PARAMS = load_vehicle_params("custom_hexa")

@@ -31,6 +31,7 @@ from collections import deque
 from collections.abc import Callable
 from typing import Any
 
+from contract.geodetic import GeodeticOrigin
 from gcs.offboard.vehicle import (
     Battery,
     Clock,
@@ -48,7 +49,6 @@ from gcs.offboard.vehicle import (
 )
 from sim_bridge.autopilot import Autopilot
 from sim_bridge.core import SimCore
-from sim_bridge.geodetic import GeodeticOrigin
 
 log = logging.getLogger(__name__)
 

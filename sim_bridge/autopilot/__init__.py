@@ -1,0 +1,58 @@
+"""The PX4-like autopilot (modes, failsafes, missions) over the simulator core.
+
+``Autopilot`` is the room's entry point; the MAVLink endpoint and the GCS's in-process
+adapter both drive this one implementation. Modules: ``modes`` (the mode machine, arming,
+offboard, landing), ``failsafes``, ``mission_flight``, ``mission_items`` (items, validation,
+verdicts), ``outcomes`` (command results, STATUSTEXT severities).
+"""
+
+from sim_bridge.autopilot.mission_items import (
+    DO_CHANGE_SPEED,
+    NAV_COMMANDS,
+    NAV_DELAY,
+    NAV_LAND,
+    NAV_LOITER_TIME,
+    NAV_LOITER_TURNS,
+    NAV_LOITER_UNLIM,
+    NAV_RETURN_TO_LAUNCH,
+    NAV_TAKEOFF,
+    NAV_WAYPOINT,
+    MissionItem,
+    MissionResult,
+    MissionState,
+    MissionUploadError,
+    validate_mission,
+)
+from sim_bridge.autopilot.modes import (
+    OFFBOARD_MIN_RATE_HZ,
+    OFFBOARD_MIN_STREAM_S,
+    Autopilot,
+    SimCoreLike,
+)
+from sim_bridge.autopilot.outcomes import ACCEPTED, CommandOutcome, CommandResult, Severity
+
+__all__ = [
+    "ACCEPTED",
+    "DO_CHANGE_SPEED",
+    "NAV_COMMANDS",
+    "NAV_DELAY",
+    "NAV_LAND",
+    "NAV_LOITER_TIME",
+    "NAV_LOITER_TURNS",
+    "NAV_LOITER_UNLIM",
+    "NAV_RETURN_TO_LAUNCH",
+    "NAV_TAKEOFF",
+    "NAV_WAYPOINT",
+    "OFFBOARD_MIN_RATE_HZ",
+    "OFFBOARD_MIN_STREAM_S",
+    "Autopilot",
+    "CommandOutcome",
+    "CommandResult",
+    "MissionItem",
+    "MissionResult",
+    "MissionState",
+    "MissionUploadError",
+    "Severity",
+    "SimCoreLike",
+    "validate_mission",
+]

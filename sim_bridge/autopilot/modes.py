@@ -1,0 +1,561 @@
+"""PX4-like autopilot over the simulator core: the mode machine, arming, offboard, landing.
+
+Its failsafes (``failsafes``) and mission flight (``mission_flight``, items in
+``mission_items``) are mixed into ``Autopilot``; together they are one autopilot.
+
+One implementation, two transports: ``sim_bridge.mavlink`` drives it from MAVLink
+traffic on wall-clock time, and the GCS's in-process adapter drives it in lockstep with the
+simulation clock. It does no I/O and reads no clock: every call takes ``now_s``.
+
+Two clocks, stated once:
+- ``now_s`` (the argument): the clock link-related timers run on - the offboard setpoint
+  stream rate and COM_OF_LOSS_T, the GCS heartbeat timeout COM_DL_LOSS_T. The MAVLink
+  endpoint passes wall-clock seconds (so timeouts mean what a pilot expects at any
+  ``--speed``); the lockstep adapter passes simulation seconds.
+- ``core.t_s``: flight timers - mission hold and loiter times, auto-disarm delays.
+
+Frames: local NED metres relative to the local origin (``origin``, the GPS_GLOBAL_ORIGIN);
+home is a point in that frame (set on arming, like PX4). Yaw in radians, 0 = north,
+clockwise positive. Parameters are read live from ``params`` at every use, so a PARAM_SET
+takes effect immediately.
+
+PX4 behaviour reproduced (PX4 main, 2025): custom modes ``(main << 16) | (sub << 24)``;
+arming denied with a reason when pre-arm checks fail; NAV_TAKEOFF climbs to MIS_TAKEOFF_ALT
+then Hold; Land disarms COM_DISARM_LAND s after touchdown; no takeoff within COM_DISARM_PRFLT
+s of arming disarms; Offboard is entered only after setpoints arrived at >= 2 Hz for more
+than one second (PX4 user guide, Offboard mode) and, for position/velocity setpoints, with a
+valid estimate; offboard loss after COM_OF_LOSS_T runs COM_OBL_RC_ACT; GCS heartbeat loss
+after COM_DL_LOSS_T runs NAV_DLL_ACT unless the mode is excepted by COM_DLL_EXCEPT; the
+geofence (GF_MAX_HOR_DIST, GF_MAX_VER_DIST around home) runs GF_ACTION; battery thresholds
+run COM_LOW_BAT_ACT. There is no RC in the simulator, so the stick-driven modes (Manual,
+Stabilized, Acro, Altitude, Position) are refused, and a failsafe action that names one of
+them holds position, as PX4 does when it has no sticks to fall back on.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from typing import Any, Protocol
+
+import numpy as np
+
+from airframe.param_meta import PARAM_META
+from contract.geodetic import GeodeticOrigin, ned_to_geodetic
+from contract.modes import FlightMode, LandedState
+from contract.setpoints import PositionSetpoint, Setpoint, VelocitySetpoint
+from contract.state import VehicleState
+from sim_bridge import flight_tasks
+from sim_bridge.autopilot.failsafes import Failsafes
+from sim_bridge.autopilot.mission_flight import MissionFlight
+from sim_bridge.autopilot.outcomes import ACCEPTED, CommandOutcome, CommandResult, Severity
+
+# PX4 offboard entry rule: a stream of >= 2 Hz for more than one second.
+OFFBOARD_MIN_RATE_HZ = 2.0
+OFFBOARD_MIN_STREAM_S = 1.0
+
+STICK_MODES = frozenset(
+    {
+        FlightMode.MANUAL,
+        FlightMode.ALTCTL,
+        FlightMode.POSCTL,
+        FlightMode.ACRO,
+        FlightMode.STABILIZED,
+    }
+)
+
+
+class SimCoreLike(Protocol):
+    """What the autopilot uses of ``sim_bridge.core.SimCore``."""
+
+    t_s: float
+    armed: bool
+    estimate_valid: bool
+    params: Any
+
+    @property
+    def estimate(self) -> VehicleState: ...
+
+    @property
+    def landed(self) -> bool: ...
+
+    @property
+    def on_ground(self) -> bool: ...
+
+    @property
+    def sensors_healthy(self) -> dict[str, bool]: ...
+
+    @property
+    def battery(self) -> Any: ...
+
+    def arm(self) -> None: ...
+
+    def disarm(self) -> None: ...
+
+    def set_setpoint(self, sp: Setpoint) -> None: ...
+
+    def set_task(self, task: Any) -> None: ...
+
+
+class Autopilot(Failsafes, MissionFlight):
+    """PX4-like flight-mode machine and failsafes driving a ``SimCore``.
+
+    core: the simulator (sim_bridge.core.SimCore or anything with its interface);
+    params: the live ParamSet (defaults to ``core.params``); origin: the geodetic origin of the
+    local NED frame (what GPS_GLOBAL_ORIGIN reports). Home starts at the vehicle's estimated
+    position and moves to where the vehicle is armed.
+    """
+
+    def __init__(
+        self,
+        core: SimCoreLike,
+        params: Any = None,
+        origin: GeodeticOrigin | None = None,
+        *,
+        status_capacity: int = 64,
+    ):
+        if origin is None:
+            raise ValueError("Autopilot needs the geodetic origin of the local frame")
+        self.core = core
+        self.params = params if params is not None else core.params
+        self.origin = origin
+        self._mode = FlightMode.HOLD
+        self._status: deque[tuple[Severity, str]] = deque(maxlen=status_capacity)
+        self._home_ned = np.zeros(3)
+        self.home_set_count = 0
+        self._set_home(core.estimate.pos_ned_m)
+        # arming and landing
+        self._armed = bool(core.armed)
+        self._armed_at_s: float | None = None
+        self._has_flown = False
+        self._landed_since_s: float | None = None
+        self._was_landed = True
+        # offboard
+        self._sp_last_s: float | None = None
+        self._sp_stream_start_s: float | None = None
+        self._sp_last: Setpoint | None = None
+        self.setpoints_received = 0
+        self._init_failsafes()
+        # tasks and mission
+        self._task: Any = None
+        self._init_mission()
+        self._last_tick_sim_s: float | None = None
+
+    # -----------------------------------------------------------------------------------------
+    # Read-only state
+
+    @property
+    def mode(self) -> FlightMode:
+        """Current flight mode."""
+        return self._mode
+
+    @property
+    def custom_mode(self) -> int:
+        """PX4 HEARTBEAT custom_mode of the current mode."""
+        return self._mode.custom_mode
+
+    @property
+    def armed(self) -> bool:
+        """Motors armed."""
+        return self._armed
+
+    @property
+    def landed_state(self) -> LandedState:
+        """MAV_LANDED_STATE as PX4's land detector and navigator report it."""
+        if self.core.landed:
+            return LandedState.ON_GROUND
+        if not self._armed:
+            return LandedState.IN_AIR  # motors stopped in the air: falling
+        if self._mode is FlightMode.TAKEOFF or (
+            self._mode is FlightMode.MISSION and self._run.phase == "takeoff"
+        ):
+            return LandedState.TAKEOFF
+        if self._mode is FlightMode.LAND or (
+            self._mode is FlightMode.MISSION and self._run.phase == "land"
+        ):
+            return LandedState.LANDING
+        if (
+            self._mode is FlightMode.RTL
+            and isinstance(self._task, flight_tasks.ReturnToLaunch)
+            and self._task.stage == "land"
+        ):
+            return LandedState.LANDING
+        return LandedState.IN_AIR
+
+    @property
+    def home_ned_m(self) -> np.ndarray:
+        """Home position in local NED [m] (a copy)."""
+        return self._home_ned.copy()
+
+    @property
+    def home_geodetic(self) -> tuple[float, float, float]:
+        """Home as (lat deg, lon deg, alt m AMSL)."""
+        return ned_to_geodetic(self.origin, *self._home_ned)
+
+    @property
+    def last_offboard_setpoint(self) -> Setpoint | None:
+        """The last offboard setpoint received (whatever the mode)."""
+        return self._sp_last
+
+    def prearm_failures(self) -> list[str]:
+        """Reasons arming would be denied now (empty when armable)."""
+        reasons = []
+        core = self.core
+        if not core.estimate_valid:
+            reasons.append("no valid position estimate")
+        bad = sorted(name for name, ok in core.sensors_healthy.items() if not ok)
+        if bad:
+            gps_only = bad == ["gps"]
+            if not (gps_only and int(self._param("COM_ARM_WO_GPS")) == 2):
+                reasons.append("sensors unhealthy: " + ", ".join(bad))
+        if not core.on_ground:
+            reasons.append("vehicle not on ground")
+        remaining = getattr(core.battery, "remaining", None)
+        if remaining is not None and remaining < self._param("BAT_CRIT_THR"):
+            reasons.append(f"battery {100 * remaining:.0f} % below critical threshold")
+        if self._mode in (FlightMode.LAND, FlightMode.RTL, FlightMode.TAKEOFF):
+            reasons.append(f"mode {self._mode.name} is not armable")
+        if self._mode is FlightMode.MISSION and not self._mission:
+            reasons.append("mission mode without a mission")
+        return reasons
+
+    @property
+    def armable(self) -> bool:
+        """Pre-arm checks pass (MAV_SYS_STATUS_PREARM_CHECK healthy)."""
+        return not self.prearm_failures()
+
+    # -- status texts
+
+    def drain_status_texts(self) -> list[tuple[Severity, str]]:
+        """Return and forget the queued (severity, text) messages, oldest first."""
+        out = list(self._status)
+        self._status.clear()
+        return out
+
+    @property
+    def status_texts(self) -> deque[tuple[Severity, str]]:
+        """The pending (severity, text) queue (the endpoint drains it into STATUSTEXT)."""
+        return self._status
+
+    def _say(self, severity: Severity, text: str) -> None:
+        self._status.append((severity, text))
+
+    # -----------------------------------------------------------------------------------------
+    # Commands
+
+    def arm(self, now_s: float, force: bool = False) -> CommandOutcome:
+        """Arm after pre-arm checks (skipped with force, PX4's 21196 magic)."""
+        if self._armed:
+            return ACCEPTED
+        if not force:
+            failures = self.prearm_failures()
+            if self._mode is FlightMode.OFFBOARD and not self._offboard_stream_ok(now_s):
+                failures.append("offboard mode without a setpoint stream")
+            if failures:
+                return self._deny("Arming denied: " + "; ".join(failures))
+        self.core.arm()
+        self._armed = True
+        self._armed_at_s = self.core.t_s
+        self._has_flown = False
+        self._landed_since_s = None
+        self._set_home(self.core.estimate.pos_ned_m)
+        self._say(Severity.INFO, "Armed by external command")
+        if self._mode is FlightMode.MISSION:
+            self._mission_begin()
+        return ACCEPTED
+
+    def disarm(self, now_s: float, force: bool = False) -> CommandOutcome:
+        """Disarm; in the air only with force (which cuts the motors, like PX4's kill)."""
+        if not self._armed:
+            return ACCEPTED
+        if not force and not self.core.landed:
+            return self._deny("Disarming denied: not landed")
+        self._do_disarm("Disarmed by external command" if not force else "Kill: motors stopped")
+        return ACCEPTED
+
+    def kill(self, now_s: float) -> CommandOutcome:
+        """Stop the motors now, in the air or not."""
+        return self.disarm(now_s, force=True)
+
+    def takeoff(self, now_s: float, alt_m: float | None = None) -> CommandOutcome:
+        """Switch to AUTO_TAKEOFF and climb to ``alt_m`` above home (MIS_TAKEOFF_ALT if None)."""
+        if not self._armed:
+            return self._deny("Takeoff denied: vehicle not armed")
+        if not self.core.estimate_valid:
+            return self._deny("Takeoff denied: no valid position estimate")
+        target = alt_m
+        if target is None or not math.isfinite(target):
+            target = self._param("MIS_TAKEOFF_ALT")
+        if target <= 0:
+            return self._deny(f"Takeoff denied: takeoff altitude {target:.1f} m must be > 0")
+        self._enter(FlightMode.TAKEOFF)
+        self._start_task(flight_tasks.Takeoff(alt_m=target))
+        self._say(Severity.INFO, f"Takeoff to {target:.1f} m above home")
+        return ACCEPTED
+
+    def land(self, now_s: float) -> CommandOutcome:
+        """Switch to AUTO_LAND: descend where the vehicle is and disarm on touchdown."""
+        if not self._armed:
+            return self._deny("Land denied: vehicle not armed")
+        self._enter(FlightMode.LAND)
+        self._start_task(flight_tasks.Land())
+        self._say(Severity.INFO, "Landing at current position")
+        return ACCEPTED
+
+    def hold(self, now_s: float, position_ned_m: tuple[float, float, float] | None = None,
+             yaw_rad: float | None = None) -> CommandOutcome:
+        """Switch to AUTO_LOITER (Hold) at the current position or at ``position_ned_m``."""
+        self._enter(FlightMode.HOLD)
+        if self._armed and not self.core.landed:
+            self._hold_task(position_ned_m, yaw_rad)
+        elif self._armed:
+            self._clear_control()
+        return ACCEPTED
+
+    def goto(self, now_s: float, position_ned_m: tuple[float, float, float],
+             yaw_rad: float | None = None) -> CommandOutcome:
+        """Fly to a point and hold there (PX4's DO_REPOSITION: Hold at a new position)."""
+        if not self._armed or self.core.landed:
+            return self._deny("Reposition denied: vehicle not flying")
+        if not all(math.isfinite(v) for v in position_ned_m):
+            return self._deny("Reposition denied: position not finite")
+        return self.hold(now_s, position_ned_m, yaw_rad)
+
+    def rtl(self, now_s: float) -> CommandOutcome:
+        """Switch to AUTO_RTL: climb to RTL_RETURN_ALT, fly home, descend, land, disarm."""
+        if not self._armed:
+            return self._deny("Return denied: vehicle not armed")
+        if not self.core.estimate_valid:
+            return self._deny("Return denied: no valid position estimate")
+        self._enter(FlightMode.RTL)
+        self._start_task(self._rtl_task())
+        self._say(Severity.INFO, "Returning to launch")
+        return ACCEPTED
+
+    def set_mode(self, now_s: float, main_mode: int, sub_mode: int = 0) -> CommandOutcome:
+        """Mode change by PX4 (main, sub) numbers, as DO_SET_MODE requests it."""
+        mode = FlightMode.from_px4(main_mode, sub_mode)
+        if mode is None:
+            return self._deny(f"Mode change denied: unknown mode {main_mode}/{sub_mode}")
+        if mode is self._mode and mode is not FlightMode.OFFBOARD:
+            return ACCEPTED
+        if mode in STICK_MODES:
+            return self._deny(
+                f"Mode change to {mode.name} denied: no manual control input (RC) in the simulator"
+            )
+        if mode is FlightMode.HOLD:
+            return self.hold(now_s)
+        if mode is FlightMode.TAKEOFF:
+            return self.takeoff(now_s)
+        if mode is FlightMode.LAND:
+            return self.land(now_s)
+        if mode is FlightMode.RTL:
+            return self.rtl(now_s)
+        if mode is FlightMode.MISSION:
+            return self.start_mission(now_s)
+        if mode is FlightMode.OFFBOARD:
+            return self._enter_offboard(now_s)
+        return self._deny(f"Mode change to {mode.name} denied: not available")
+
+    def set_home(self, now_s: float, position_ned_m: tuple[float, float, float] | None = None
+                 ) -> CommandOutcome:
+        """Set home to the current position (None) or a given local NED point."""
+        pos = self.core.estimate.pos_ned_m if position_ned_m is None else position_ned_m
+        if not all(math.isfinite(v) for v in pos):
+            return self._deny("Set home denied: position not finite")
+        self._set_home(pos)
+        return ACCEPTED
+
+    def _set_home(self, pos_ned_m) -> None:
+        """Home for the autopilot and for the core's tasks (Takeoff/Land/RTL heights)."""
+        self._home_ned = np.array(pos_ned_m, dtype=float)
+        self.core.home_ned_m = self._home_ned.copy()
+        self.home_set_count += 1
+
+    # -- offboard
+
+    def offboard_setpoint(self, now_s: float, sp: Setpoint) -> None:
+        """One offboard setpoint arrived; it drives the vehicle while the mode is OFFBOARD."""
+        if self._sp_last_s is None or now_s - self._sp_last_s > 1.0 / OFFBOARD_MIN_RATE_HZ:
+            self._sp_stream_start_s = now_s
+        self._sp_last_s = now_s
+        self._sp_last = sp
+        self.setpoints_received += 1
+        if self._mode is FlightMode.OFFBOARD and self._armed:
+            self.core.set_setpoint(sp)
+
+    def _offboard_stream_ok(self, now_s: float) -> bool:
+        if self._sp_last_s is None or self._sp_stream_start_s is None:
+            return False
+        fresh = now_s - self._sp_last_s <= 1.0 / OFFBOARD_MIN_RATE_HZ
+        return fresh and (self._sp_last_s - self._sp_stream_start_s) >= OFFBOARD_MIN_STREAM_S
+
+    def _enter_offboard(self, now_s: float) -> CommandOutcome:
+        if not self._offboard_stream_ok(now_s):
+            if self._sp_last_s is None:
+                why = "no setpoints received"
+            elif now_s - self._sp_last_s > 1.0 / OFFBOARD_MIN_RATE_HZ:
+                why = f"last setpoint {now_s - self._sp_last_s:.1f} s ago"
+            else:
+                streamed = self._sp_last_s - self._sp_stream_start_s
+                why = f"setpoints streaming for only {streamed:.1f} s"
+            return self._deny(
+                f"Offboard denied: needs setpoints at >= {OFFBOARD_MIN_RATE_HZ:g} Hz for "
+                f"{OFFBOARD_MIN_STREAM_S:g} s ({why})"
+            )
+        sp = self._sp_last
+        needs_position = isinstance(sp, VelocitySetpoint | PositionSetpoint)
+        if needs_position and not self.core.estimate_valid:
+            return self._deny("Offboard denied: no valid position/velocity estimate")
+        self._enter(FlightMode.OFFBOARD)
+        if self._armed and sp is not None:
+            self._start_task(None)
+            self.core.set_setpoint(sp)
+        return ACCEPTED
+
+    # -----------------------------------------------------------------------------------------
+    # Periodic update
+
+    def tick(self, now_s: float) -> None:
+        """Advance timers, task transitions and failsafes; call after every few physics steps."""
+        core = self.core
+        t = core.t_s
+        dt = 0.0 if self._last_tick_sim_s is None else max(0.0, t - self._last_tick_sim_s)
+        self._last_tick_sim_s = t
+        if self._armed and not core.armed:
+            # the core disarms by itself after a landing task or COM_DISARM_LAND, or on a crash
+            self._armed = False
+            if core.landed:
+                self._say(Severity.INFO, "Disarmed after landing")
+            else:
+                self._say(Severity.CRITICAL, "Motors stopped by the vehicle (crash)")
+            self._after_disarm()
+        landed = bool(core.landed)
+        if self._armed:
+            self._update_landing(t, landed)
+        if not self._armed:
+            self._check_gcs_link(now_s)
+            return
+        self._update_task()
+        if self._mode is FlightMode.MISSION:
+            self._mission_step(t, dt)
+        self._check_failsafes(now_s)
+
+    # -- landing and auto-disarm
+
+    def _update_landing(self, t: float, landed: bool) -> None:
+        if not landed:
+            if self._was_landed:
+                self._say(Severity.INFO, "Takeoff detected")
+            self._has_flown = True
+            self._landed_since_s = None
+            self._was_landed = False
+            return
+        if not self._was_landed:
+            self._say(Severity.INFO, "Landing detected")
+            self._was_landed = True
+        if self._landed_since_s is None:
+            self._landed_since_s = t
+        landing_mode = self._mode is FlightMode.LAND or (
+            self._mode is FlightMode.MISSION and self._run.phase == "land"
+        ) or self._mode is FlightMode.RTL
+        if self._has_flown or landing_mode:
+            delay = self._param("COM_DISARM_LAND")
+            if delay > 0 and t - self._landed_since_s >= delay:
+                self._do_disarm("Disarmed after landing")
+        else:
+            delay = self._param("COM_DISARM_PRFLT")
+            if (
+                delay > 0
+                and self._armed_at_s is not None
+                and t - self._armed_at_s >= delay
+                and self._mode is not FlightMode.OFFBOARD
+                and not (self._mode is FlightMode.MISSION and self._run.phase == "takeoff")
+                and not isinstance(self._task, flight_tasks.Takeoff)
+            ):
+                self._do_disarm("Disarmed: no takeoff after arming")
+
+    def _do_disarm(self, text: str) -> None:
+        self.core.disarm()
+        self._armed = False
+        self._say(Severity.INFO, text)
+        self._after_disarm()
+
+    def _after_disarm(self) -> None:
+        self._clear_control()
+        self._armed_at_s = None
+        self._landed_since_s = None
+        self._was_landed = True
+        if self._mode is FlightMode.MISSION and self._run.phase == "land":
+            self._mission_reached(self._run.current)
+            self._run.current = len(self._mission)
+            self._run.phase = "done"
+        if self._mode in (FlightMode.LAND, FlightMode.RTL, FlightMode.TAKEOFF):
+            self._enter(FlightMode.HOLD)
+        self._failsafe_reason = None
+
+    # -- tasks
+
+    def _start_task(self, task: Any) -> None:
+        self._task = task
+        self.core.set_task(task)
+
+    def _clear_control(self) -> None:
+        """No task and no held setpoint: the core holds position (or idles on the ground)."""
+        self._start_task(None)
+        self.core.set_setpoint(None)
+
+    def _hold_task(self, position_ned_m, yaw_rad) -> None:
+        pos = None if position_ned_m is None else tuple(float(v) for v in position_ned_m)
+        self._start_task(self._make_hold(pos, yaw_rad))
+
+    @staticmethod
+    def _make_hold(pos, yaw_rad):
+        if yaw_rad is None:
+            return flight_tasks.Hold(pos)
+        return flight_tasks.Hold(pos, yaw_rad=yaw_rad)
+
+    def _rtl_task(self):
+        return flight_tasks.ReturnToLaunch(
+            home_ned_m=tuple(float(v) for v in self._home_ned),
+            return_alt_m=self._param("RTL_RETURN_ALT"),
+            descend_alt_m=self._param("RTL_DESCEND_ALT"),
+            land_delay_s=self._param("RTL_LAND_DELAY"),
+            cruise_m_s=self._cruise_speed(),
+        )
+
+    def _update_task(self) -> None:
+        task = self._task
+        if task is None or not getattr(task, "done", False):
+            return
+        if self._mode is FlightMode.TAKEOFF and isinstance(task, flight_tasks.Takeoff):
+            self._say(Severity.INFO, "Takeoff complete: holding")
+            self._enter(FlightMode.HOLD)
+            self._hold_task(self._takeoff_hold_point(task), None)
+
+    def _takeoff_hold_point(self, task: Any) -> tuple[float, float, float]:
+        """Where a finished takeoff holds: above the current spot at the takeoff altitude."""
+        pos = self.core.estimate.pos_ned_m
+        alt = task.alt_m if task.alt_m is not None else self._param("MIS_TAKEOFF_ALT")
+        return float(pos[0]), float(pos[1]), float(self._home_ned[2] - alt)
+
+    def _enter(self, mode: FlightMode) -> None:
+        if mode is not self._mode:
+            if self._mode is FlightMode.MISSION and self._run.leg is not None:
+                self._run.phase = "idle"
+                self._run.leg = None
+            self._mode = mode
+        self._failsafe_reason = None
+
+    def _deny(self, reason: str) -> CommandOutcome:
+        self._say(Severity.CRITICAL, reason)
+        return CommandOutcome(CommandResult.DENIED, reason)
+
+    def _param(self, name: str) -> float:
+        """Live value of a PX4 parameter; PX4's default when the vehicle's set lacks it."""
+        if name in self.params:
+            return float(self.params.get(name))
+        meta = PARAM_META.get(name)
+        if meta is not None:
+            return float(meta.default)
+        raise KeyError(f"autopilot needs parameter {name!r}, absent from the vehicle's parameters")

@@ -1,0 +1,299 @@
+"""The simulated vehicle on MAVLink 2, as PX4 SITL presents itself to MAVSDK and QGroundControl.
+
+Endpoints (like PX4 SITL): UDP to ``api_host:14540+i`` (offboard API, PX4 "Onboard" stream
+rates) and ``gcs_host:14550+i`` (ground station, "Normal" rates), each from one fixed local
+socket and replying to whoever last talked to it; optionally a serial device. Vehicle sysid
+``1+i``, compid 1 (MAV_COMP_ID_AUTOPILOT1).
+
+One thread, one select loop with a fixed-step scheduler: physics advances in chunks of
+``TICK_STEPS`` steps to keep simulation time at ``speed`` x wall-clock time; the autopilot is
+ticked after every chunk with wall-clock seconds (failsafe and link timers run on the wall
+clock); telemetry is scheduled on the wall clock per link and message. Message timestamps
+(time_boot_ms, time_usec) are simulation time, the vehicle's own boot clock.
+
+This module composes the rooms: ``links`` (transports), ``streams`` (schedules),
+``telemetry`` (message builders), ``commands`` (COMMAND_LONG/INT + ACK), ``offboard``
+(setpoint messages), ``params`` and ``missions`` (their protocols).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import logging
+import select
+import time
+from collections import deque
+from collections.abc import Callable
+from typing import Any
+
+from sim_bridge.autopilot import Autopilot, Severity
+from sim_bridge.mavlink.commands import CommandHandler
+from sim_bridge.mavlink.config import BridgeConfig, BridgeConfigError, build_core, parse_serial
+from sim_bridge.mavlink.dialect import COMP_ID, mavlink
+from sim_bridge.mavlink.links import Link, Outbox, SerialLink, UdpLink
+from sim_bridge.mavlink.missions import MissionProtocol
+from sim_bridge.mavlink.offboard import OffboardDecoder
+from sim_bridge.mavlink.params import ParamProtocol
+from sim_bridge.mavlink.streams import NORMAL_RATES_HZ, ONBOARD_RATES_HZ, STREAM_NAMES
+from sim_bridge.mavlink.telemetry import TelemetryBuilder
+
+log = logging.getLogger("sim_bridge.mavlink")
+
+TICK_STEPS = 4
+"""Physics steps per autopilot tick (10 ms at 400 Hz)."""
+MAX_LAG_S = 0.5
+"""Simulation time behind schedule beyond which the clock is re-anchored (counted)."""
+
+Handler = Callable[[Link, Any, float], None]
+
+
+class MavlinkBridge:
+    """A simulated PX4 vehicle: SimCore + Autopilot behind MAVLink links.
+
+    Construct, then ``run()`` (blocking until ``stop()`` or a duration), or ``poll()`` from
+    your own loop. ``links`` and ``stats()`` expose the counters.
+    """
+
+    def __init__(self, config: BridgeConfig, core: Any = None,
+                 clock: Callable[[], float] = time.monotonic):
+        self.config = config
+        self.clock = clock
+        self.core = core if core is not None else build_core(config)
+        self.autopilot = Autopilot(self.core, self.core.params, config.origin)
+        self.sysid = config.sysid
+        self.links: list[Link] = []
+        api = UdpLink("api", self.sysid, ONBOARD_RATES_HZ, config.api_address)
+        self.links.append(api)
+        if config.gcs_enabled:
+            self.links.append(UdpLink("gcs", self.sysid, NORMAL_RATES_HZ, config.gcs_address))
+        if config.serial:
+            dev, baud = parse_serial(config.serial)
+            try:
+                self.links.append(SerialLink("serial", self.sysid, NORMAL_RATES_HZ, dev, baud))
+            except Exception as exc:  # serial.SerialException and OSError
+                self.close()
+                raise BridgeConfigError(f"--serial {dev}:{baud}: {exc}") from exc
+        self._stopped = False
+        self._wall0: float | None = None
+        self._sim0 = float(self.core.t_s)
+        self.lag_resets = 0
+        self.steps_run = 0
+        self.busy_s = 0.0
+        self._load_window: deque[tuple[float, float]] = deque(maxlen=200)
+        self.started_wall_s: float | None = None
+        self._warned: dict[str, float] = {}
+        # the rooms
+        self.outbox = Outbox(self.links)
+        self.telemetry = TelemetryBuilder(self.core, self.autopilot, config.origin, self.sysid,
+                                          self.links, self._load_window)
+        self.commands = CommandHandler(self.core, self.autopilot, config.origin, self.telemetry,
+                                       self.outbox, self._flush_events)
+        self.offboard = OffboardDecoder(self.core, self.autopilot, config.origin,
+                                        self._warn_limited)
+        self.param_protocol = ParamProtocol(self.core, self.outbox)
+        self.missions = MissionProtocol(self.autopilot, self.outbox,
+                                        lambda: self.telemetry.build("MISSION_CURRENT"))
+        self._handler_table = self._build_handlers()
+
+    @property
+    def params(self):
+        """The vehicle's live ParamSet."""
+        return self.core.params
+
+    # -- lifecycle
+    def stop(self) -> None:
+        """Ask ``run()`` to return after the current iteration."""
+        self._stopped = True
+
+    def close(self) -> None:
+        """Close all transports."""
+        for link in self.links:
+            with contextlib.suppress(OSError):
+                link.close()
+
+    def run(self, duration_s: float | None = None) -> None:
+        """Serve until ``stop()`` (or for ``duration_s`` wall-clock seconds)."""
+        start = self.clock()
+        self.started_wall_s = start
+        log.info(
+            "vehicle sysid %d (%s) up: api -> %s:%d, gcs -> %s, speed %.3g",
+            self.sysid, self.config.vehicle, *self.config.api_address,
+            "{}:{}".format(*self.config.gcs_address) if self.config.gcs_enabled else "off",
+            self.config.speed,
+        )
+        try:
+            while not self._stopped:
+                if duration_s is not None and self.clock() - start >= duration_s:
+                    break
+                timeout = self.poll()
+                fds = [link.fileno() for link in self.links]
+                if timeout > 0:
+                    select.select(fds, [], [], timeout)
+        finally:
+            for link in self.links:
+                counters = {k: v for k, v in vars(link.stats).items() if k != "sent_by_name"}
+                log.info("link %s counters: %s", link.name, json.dumps(counters))
+            self.close()
+
+    def poll(self) -> float:
+        """One loop iteration; returns the seconds until the next scheduled work."""
+        t0 = time.perf_counter()
+        now = self.clock()
+        if self._wall0 is None:
+            self._wall0 = now
+        for link in self.links:
+            self._receive(link, now)
+        self._advance_physics(now)
+        self._flush_events(now)
+        for link in self.links:
+            self._send_streams(link, now)
+            self.param_protocol.service(link)
+            self.missions.service(link, now)
+        busy = time.perf_counter() - t0
+        self.busy_s += busy
+        self._load_window.append((now, busy))
+        next_chunk = self._wall0 + (
+            (self.core.t_s - self._sim0) + TICK_STEPS / self.config.physics_hz
+        ) / self.config.speed
+        deadline = min([next_chunk] + [link.streams.next_deadline() for link in self.links])
+        return max(0.0, deadline - self.clock())
+
+    # -- physics
+    def _advance_physics(self, now: float) -> None:
+        core = self.core
+        dt_step = 1.0 / self.config.physics_hz
+        target = self._sim0 + (now - self._wall0) * self.config.speed
+        behind = target - core.t_s
+        if behind > MAX_LAG_S:
+            self.lag_resets += 1
+            self._warn_limited("simulation behind real time by more than "
+                               f"{MAX_LAG_S} s: re-anchoring the clock (counted in lag_resets)")
+            self._sim0 = core.t_s
+            self._wall0 = now
+            target = core.t_s
+        while target - core.t_s >= TICK_STEPS * dt_step - 1e-9:
+            core.step(TICK_STEPS)
+            self.steps_run += TICK_STEPS
+            self.autopilot.tick(now)
+        if self.steps_run == 0:
+            self.autopilot.tick(now)
+
+    # -- receiving
+    def _receive(self, link: Link, now: float) -> None:
+        for chunk in link.read():
+            link.stats.rx_bytes += len(chunk)
+            link.stats.rx_datagrams += 1
+            if link.datagram:
+                link.reset_parser()
+            for msg in link.parse(chunk):
+                self._handle(link, msg, now)
+
+    def _handle(self, link: Link, msg: Any, now: float) -> None:
+        stats = link.stats
+        if isinstance(msg, mavlink.MAVLink_bad_data):
+            stats.bad_frames += 1
+            return
+        if isinstance(msg, mavlink.MAVLink_unknown):
+            stats.unknown_messages += 1
+            return
+        stats.rx_messages += 1
+        if not link.accept_message(now):
+            return
+        ts = getattr(msg, "target_system", None)
+        if ts is not None and ts not in (0, self.sysid):
+            stats.wrong_target += 1
+            return
+        tc = getattr(msg, "target_component", None)
+        if tc is not None and tc not in (0, COMP_ID):
+            stats.wrong_target += 1
+            return
+        handler = self._handler_table.get(msg.get_msgId())
+        if handler is None:
+            stats.unknown_messages += 1
+            return
+        try:
+            handler(link, msg, now)
+        except Exception:
+            stats.handler_errors += 1
+            log.exception("%s: error handling %s", link.name, msg.get_type())
+
+    def _build_handlers(self) -> dict[int, Handler]:
+        m = mavlink
+        table: dict[int, Handler] = {
+            m.MAVLINK_MSG_ID_HEARTBEAT: self._on_heartbeat,
+            m.MAVLINK_MSG_ID_TIMESYNC: self._on_timesync,
+            m.MAVLINK_MSG_ID_PING: self._on_ping,
+            m.MAVLINK_MSG_ID_SET_GPS_GLOBAL_ORIGIN: self._on_ignored,
+            m.MAVLINK_MSG_ID_SYSTEM_TIME: self._on_ignored,
+            m.MAVLINK_MSG_ID_MANUAL_CONTROL: self._on_ignored,
+        }
+        for room in (self.commands, self.offboard, self.param_protocol, self.missions):
+            table.update(room.handlers())
+        return table
+
+    def _on_ignored(self, link: Link, msg: Any, now: float) -> None:
+        return
+
+    def _on_heartbeat(self, link: Link, msg: Any, now: float) -> None:
+        if msg.get_srcSystem() == self.sysid and msg.get_srcComponent() == COMP_ID:
+            return
+        if msg.type == mavlink.MAV_TYPE_GCS:
+            self.autopilot.gcs_heartbeat(now)
+
+    def _on_timesync(self, link: Link, msg: Any, now: float) -> None:
+        if msg.tc1 == 0:
+            # tc1 is the vehicle boot clock (simulation time); 0 would read as a request
+            link.send(mavlink.MAVLink_timesync_message(tc1=max(1, self.telemetry.time_ns()),
+                                                       ts1=msg.ts1))
+
+    def _on_ping(self, link: Link, msg: Any, now: float) -> None:
+        if msg.target_system == 0:
+            link.send(mavlink.MAVLink_ping_message(
+                msg.time_usec, msg.seq, msg.get_srcSystem(), msg.get_srcComponent()))
+
+    def _warn_limited(self, text: str) -> None:
+        """Log a warning at most once per 10 s per text (floods must not flood the log)."""
+        now = self.clock()
+        last = self._warned.get(text)
+        if last is None or now - last >= 10.0:
+            self._warned[text] = now
+            log.warning("%s", text)
+
+    # -- outgoing
+    def _flush_events(self, now: float) -> None:
+        """Autopilot status texts, the core's events, then mission progress, to every link."""
+        for severity, text in self.autopilot.drain_status_texts():
+            self.outbox.statustext(severity, text)
+        drain = getattr(self.core, "drain_events", None)
+        if drain is not None:
+            for ev in drain():
+                # arming, takeoff and landing are reported by the autopilot already
+                if ev.kind == "collision":
+                    self.outbox.statustext(Severity.CRITICAL, f"Collision with {ev.detail}")
+                elif ev.kind == "estimate_reset":
+                    self.outbox.statustext(Severity.WARNING, f"Estimator reset: {ev.detail}")
+        self.missions.report_progress()
+
+    def _send_streams(self, link: Link, now: float) -> None:
+        for msg_id in link.streams.due(now):
+            name = STREAM_NAMES[msg_id]
+            if not link.has_budget(60) and name != "HEARTBEAT":
+                link.stats.tx_dropped += 1
+                continue
+            link.send(self.telemetry.build(name))
+
+    # -- reporting
+    def stats(self) -> dict[str, Any]:
+        """Counters for logs and benchmarks."""
+        wall = (self.clock() - self.started_wall_s) if self.started_wall_s else 0.0
+        return {
+            "sim_time_s": float(self.core.t_s),
+            "wall_time_s": wall,
+            "steps": self.steps_run,
+            "lag_resets": self.lag_resets,
+            "busy_s": self.busy_s,
+            "links": {
+                link.name: {k: v for k, v in vars(link.stats).items()} for link in self.links
+            },
+        }
