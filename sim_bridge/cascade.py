@@ -32,7 +32,7 @@ from dataclasses import dataclass
 
 from airframe.param_meta import PARAM_META
 from airframe.params import ParamSet
-from sim_bridge.frames import Quat, Vec, attitude_from_body_z
+from contract.frames import Quat, Vec, attitude_from_body_z
 from sim_bridge.mixer import HexaMixer
 
 GRAVITY_M_S2 = 9.80665

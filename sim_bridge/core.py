@@ -34,13 +34,8 @@ import numpy as np
 
 from airframe.params import ParamSet, load_vehicle_params
 from airframe.spec import VehicleSpec, load_vehicle_spec
-from sim_bridge.battery import Battery
-from sim_bridge.cascade import Cascade, param_value
-from sim_bridge.flight_tasks import FlightTask, TaskContext
-from sim_bridge.frames import quat_from_euler, quat_normalize, wrap_pi
-from sim_bridge.jsbsim_model import JSBSimHexa
-from sim_bridge.mixer import HexaMixer
-from sim_bridge.setpoints import (
+from contract.frames import quat_from_euler, quat_normalize, wrap_pi
+from contract.setpoints import (
     AttitudeSetpoint,
     PositionSetpoint,
     RateSetpoint,
@@ -48,7 +43,12 @@ from sim_bridge.setpoints import (
     ThrustMomentSetpoint,
     VelocitySetpoint,
 )
-from sim_bridge.state import VehicleState
+from contract.state import VehicleState
+from sim_bridge.battery import Battery
+from sim_bridge.cascade import Cascade, param_value
+from sim_bridge.flight_tasks import FlightTask, TaskContext
+from sim_bridge.jsbsim_model import JSBSimHexa
+from sim_bridge.mixer import HexaMixer
 from sim_bridge.world import World
 
 log = logging.getLogger(__name__)

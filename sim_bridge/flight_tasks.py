@@ -17,8 +17,8 @@ from dataclasses import dataclass
 from typing import Protocol
 
 from airframe.params import ParamSet
+from contract.setpoints import PositionSetpoint, Setpoint, Vec3
 from sim_bridge.cascade import param_value
-from sim_bridge.setpoints import PositionSetpoint, Setpoint, Vec3
 
 
 @dataclass(frozen=True, slots=True)

@@ -13,9 +13,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from contract.setpoints import PositionSetpoint, Setpoint, VelocitySetpoint
+from contract.state import VehicleState
 from sim_bridge.core import SimCore, SimEvent
-from sim_bridge.setpoints import PositionSetpoint, Setpoint, VelocitySetpoint
-from sim_bridge.state import VehicleState
 
 Guidance = Callable[[float, VehicleState], Setpoint | None]
 

@@ -10,8 +10,7 @@ import pytest
 
 from airframe.params import load_vehicle_params
 from airframe.spec import load_vehicle_spec
-from sim_bridge.cascade import Cascade, CascadeGains, limit_xy_priority, param_value
-from sim_bridge.frames import (
+from contract.frames import (
     attitude_from_body_z,
     quat_between,
     quat_conj,
@@ -23,6 +22,7 @@ from sim_bridge.frames import (
     quat_to_euler,
     yaw_of,
 )
+from sim_bridge.cascade import Cascade, CascadeGains, limit_xy_priority, param_value
 from sim_bridge.mixer import HexaMixer
 
 

@@ -10,10 +10,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from contract.frames import quat_dcm_z, tilt_of
+from contract.setpoints import PositionSetpoint, VelocitySetpoint
 from sim_bridge.core import SimCore
 from sim_bridge.flight_tasks import Hold, ReturnToLaunch, Takeoff
-from sim_bridge.frames import quat_dcm_z, tilt_of
-from sim_bridge.setpoints import PositionSetpoint, VelocitySetpoint
 from sim_bridge.simulation import Simulation
 from sim_bridge.world import (
     Cylinder,
@@ -268,8 +268,8 @@ def test_same_seed_same_flight_different_seed_different_turbulence():
 
 
 def test_attitude_setpoint_is_flown_by_the_attitude_and_rate_loops():
-    from sim_bridge.frames import quat_from_euler, quat_to_euler
-    from sim_bridge.setpoints import AttitudeSetpoint
+    from contract.frames import quat_from_euler, quat_to_euler
+    from contract.setpoints import AttitudeSetpoint
 
     core = airborne("custom_hexa")
     hover = core.cascade.hover_thrust
@@ -283,7 +283,7 @@ def test_attitude_setpoint_is_flown_by_the_attitude_and_rate_loops():
 
 
 def test_rate_setpoint_is_flown_by_the_rate_loop():
-    from sim_bridge.setpoints import RateSetpoint
+    from contract.setpoints import RateSetpoint
 
     core = airborne("custom_hexa")
     core.set_setpoint(RateSetpoint((0.0, 0.0, 1.0), core.cascade.hover_thrust))
@@ -293,7 +293,7 @@ def test_rate_setpoint_is_flown_by_the_rate_loop():
 
 
 def test_thrust_moment_setpoint_goes_straight_into_the_mixer():
-    from sim_bridge.setpoints import ThrustMomentSetpoint
+    from contract.setpoints import ThrustMomentSetpoint
 
     core = airborne("custom_hexa")
     weight = core.spec.mass_kg * 9.80665
@@ -314,7 +314,7 @@ def test_thrust_moment_setpoint_goes_straight_into_the_mixer():
 
 
 def test_velocity_setpoint_yaw_and_yaw_rate():
-    from sim_bridge.frames import yaw_of
+    from contract.frames import yaw_of
 
     core = airborne("custom_hexa")
     core.set_setpoint(VelocitySetpoint((0.0, 0.0, 0.0), yaw_rad=math.radians(90.0)))

@@ -10,16 +10,16 @@ import numpy as np
 import pytest
 
 from airframe.spec import GRAVITY_M_S2, load_vehicle_spec
-from sim_bridge.core import SimCore
-from sim_bridge.flight_tasks import Takeoff
-from sim_bridge.frames import quat_from_euler
-from sim_bridge.setpoints import (
+from contract.frames import quat_from_euler
+from contract.setpoints import (
     AttitudeSetpoint,
     RateSetpoint,
     Setpoint,
     ThrustMomentSetpoint,
     VelocitySetpoint,
 )
+from sim_bridge.core import SimCore
+from sim_bridge.flight_tasks import Takeoff
 
 SPEC = load_vehicle_spec("custom_hexa")
 WEIGHT_N = SPEC.mass_kg * GRAVITY_M_S2
