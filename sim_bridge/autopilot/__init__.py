@@ -1,9 +1,10 @@
 """The PX4-like autopilot (modes, failsafes, missions) over the simulator core.
 
 ``Autopilot`` is the room's entry point; the MAVLink endpoint and the GCS's in-process
-adapter both drive this one implementation. Modules: ``modes`` (the mode machine, arming,
-offboard, landing), ``failsafes``, ``mission_flight``, ``mission_items`` (items, validation,
-verdicts), ``outcomes`` (command results, STATUSTEXT severities).
+adapter both drive this one implementation. Modules: ``modes`` (the mode machine, tasks,
+the periodic tick), ``arming`` (pre-arm checks, arm/disarm, auto-disarm), ``offboard`` (the
+setpoint stream and the entry rule), ``failsafes``, ``mission_flight``, ``mission_items``
+(items, validation, verdicts), ``outcomes`` (command results, STATUSTEXT severities).
 """
 
 from sim_bridge.autopilot.mission_items import (
@@ -23,12 +24,8 @@ from sim_bridge.autopilot.mission_items import (
     MissionUploadError,
     validate_mission,
 )
-from sim_bridge.autopilot.modes import (
-    OFFBOARD_MIN_RATE_HZ,
-    OFFBOARD_MIN_STREAM_S,
-    Autopilot,
-    SimCoreLike,
-)
+from sim_bridge.autopilot.modes import Autopilot, SimCoreLike
+from sim_bridge.autopilot.offboard import OFFBOARD_MIN_RATE_HZ, OFFBOARD_MIN_STREAM_S
 from sim_bridge.autopilot.outcomes import ACCEPTED, CommandOutcome, CommandResult, Severity
 
 __all__ = [

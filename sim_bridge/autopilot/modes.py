@@ -1,7 +1,8 @@
-"""PX4-like autopilot over the simulator core: the mode machine, arming, offboard, landing.
+"""PX4-like autopilot over the simulator core: the mode machine, its tasks and the tick.
 
-Its failsafes (``failsafes``) and mission flight (``mission_flight``, items in
-``mission_items``) are mixed into ``Autopilot``; together they are one autopilot.
+Arming (``arming``), the offboard stream (``offboard``), failsafes (``failsafes``) and mission
+flight (``mission_flight``, items in ``mission_items``) are mixed into ``Autopilot``; together
+they are one autopilot with one state.
 
 One implementation, two transports: ``sim_bridge.mavlink`` drives it from MAVLink
 traffic on wall-clock time, and the GCS's in-process adapter drives it in lockstep with the
@@ -43,16 +44,14 @@ import numpy as np
 from airframe.param_meta import PARAM_META
 from contract.geodetic import GeodeticOrigin, ned_to_geodetic
 from contract.modes import FlightMode, LandedState
-from contract.setpoints import PositionSetpoint, Setpoint, VelocitySetpoint
+from contract.setpoints import Setpoint
 from contract.state import VehicleState
 from sim_bridge import flight_tasks
+from sim_bridge.autopilot.arming import Arming
 from sim_bridge.autopilot.failsafes import Failsafes
 from sim_bridge.autopilot.mission_flight import MissionFlight
+from sim_bridge.autopilot.offboard import Offboard
 from sim_bridge.autopilot.outcomes import ACCEPTED, CommandOutcome, CommandResult, Severity
-
-# PX4 offboard entry rule: a stream of >= 2 Hz for more than one second.
-OFFBOARD_MIN_RATE_HZ = 2.0
-OFFBOARD_MIN_STREAM_S = 1.0
 
 STICK_MODES = frozenset(
     {
@@ -97,7 +96,7 @@ class SimCoreLike(Protocol):
     def set_task(self, task: Any) -> None: ...
 
 
-class Autopilot(Failsafes, MissionFlight):
+class Autopilot(Arming, Offboard, Failsafes, MissionFlight):
     """PX4-like flight-mode machine and failsafes driving a ``SimCore``.
 
     core: the simulator (sim_bridge.core.SimCore or anything with its interface);
@@ -124,19 +123,9 @@ class Autopilot(Failsafes, MissionFlight):
         self._home_ned = np.zeros(3)
         self.home_set_count = 0
         self._set_home(core.estimate.pos_ned_m)
-        # arming and landing
-        self._armed = bool(core.armed)
-        self._armed_at_s: float | None = None
-        self._has_flown = False
-        self._landed_since_s: float | None = None
-        self._was_landed = True
-        # offboard
-        self._sp_last_s: float | None = None
-        self._sp_stream_start_s: float | None = None
-        self._sp_last: Setpoint | None = None
-        self.setpoints_received = 0
+        self._init_arming()
+        self._init_offboard()
         self._init_failsafes()
-        # tasks and mission
         self._task: Any = None
         self._init_mission()
         self._last_tick_sim_s: float | None = None
@@ -153,11 +142,6 @@ class Autopilot(Failsafes, MissionFlight):
     def custom_mode(self) -> int:
         """PX4 HEARTBEAT custom_mode of the current mode."""
         return self._mode.custom_mode
-
-    @property
-    def armed(self) -> bool:
-        """Motors armed."""
-        return self._armed
 
     @property
     def landed_state(self) -> LandedState:
@@ -192,38 +176,6 @@ class Autopilot(Failsafes, MissionFlight):
         """Home as (lat deg, lon deg, alt m AMSL)."""
         return ned_to_geodetic(self.origin, *self._home_ned)
 
-    @property
-    def last_offboard_setpoint(self) -> Setpoint | None:
-        """The last offboard setpoint received (whatever the mode)."""
-        return self._sp_last
-
-    def prearm_failures(self) -> list[str]:
-        """Reasons arming would be denied now (empty when armable)."""
-        reasons = []
-        core = self.core
-        if not core.estimate_valid:
-            reasons.append("no valid position estimate")
-        bad = sorted(name for name, ok in core.sensors_healthy.items() if not ok)
-        if bad:
-            gps_only = bad == ["gps"]
-            if not (gps_only and int(self._param("COM_ARM_WO_GPS")) == 2):
-                reasons.append("sensors unhealthy: " + ", ".join(bad))
-        if not core.on_ground:
-            reasons.append("vehicle not on ground")
-        remaining = getattr(core.battery, "remaining", None)
-        if remaining is not None and remaining < self._param("BAT_CRIT_THR"):
-            reasons.append(f"battery {100 * remaining:.0f} % below critical threshold")
-        if self._mode in (FlightMode.LAND, FlightMode.RTL, FlightMode.TAKEOFF):
-            reasons.append(f"mode {self._mode.name} is not armable")
-        if self._mode is FlightMode.MISSION and not self._mission:
-            reasons.append("mission mode without a mission")
-        return reasons
-
-    @property
-    def armable(self) -> bool:
-        """Pre-arm checks pass (MAV_SYS_STATUS_PREARM_CHECK healthy)."""
-        return not self.prearm_failures()
-
     # -- status texts
 
     def drain_status_texts(self) -> list[tuple[Severity, str]]:
@@ -242,40 +194,6 @@ class Autopilot(Failsafes, MissionFlight):
 
     # -----------------------------------------------------------------------------------------
     # Commands
-
-    def arm(self, now_s: float, force: bool = False) -> CommandOutcome:
-        """Arm after pre-arm checks (skipped with force, PX4's 21196 magic)."""
-        if self._armed:
-            return ACCEPTED
-        if not force:
-            failures = self.prearm_failures()
-            if self._mode is FlightMode.OFFBOARD and not self._offboard_stream_ok(now_s):
-                failures.append("offboard mode without a setpoint stream")
-            if failures:
-                return self._deny("Arming denied: " + "; ".join(failures))
-        self.core.arm()
-        self._armed = True
-        self._armed_at_s = self.core.t_s
-        self._has_flown = False
-        self._landed_since_s = None
-        self._set_home(self.core.estimate.pos_ned_m)
-        self._say(Severity.INFO, "Armed by external command")
-        if self._mode is FlightMode.MISSION:
-            self._mission_begin()
-        return ACCEPTED
-
-    def disarm(self, now_s: float, force: bool = False) -> CommandOutcome:
-        """Disarm; in the air only with force (which cuts the motors, like PX4's kill)."""
-        if not self._armed:
-            return ACCEPTED
-        if not force and not self.core.landed:
-            return self._deny("Disarming denied: not landed")
-        self._do_disarm("Disarmed by external command" if not force else "Kill: motors stopped")
-        return ACCEPTED
-
-    def kill(self, now_s: float) -> CommandOutcome:
-        """Stop the motors now, in the air or not."""
-        return self.disarm(now_s, force=True)
 
     def takeoff(self, now_s: float, alt_m: float | None = None) -> CommandOutcome:
         """Switch to AUTO_TAKEOFF and climb to ``alt_m`` above home (MIS_TAKEOFF_ALT if None)."""
@@ -372,47 +290,6 @@ class Autopilot(Failsafes, MissionFlight):
         self.core.home_ned_m = self._home_ned.copy()
         self.home_set_count += 1
 
-    # -- offboard
-
-    def offboard_setpoint(self, now_s: float, sp: Setpoint) -> None:
-        """One offboard setpoint arrived; it drives the vehicle while the mode is OFFBOARD."""
-        if self._sp_last_s is None or now_s - self._sp_last_s > 1.0 / OFFBOARD_MIN_RATE_HZ:
-            self._sp_stream_start_s = now_s
-        self._sp_last_s = now_s
-        self._sp_last = sp
-        self.setpoints_received += 1
-        if self._mode is FlightMode.OFFBOARD and self._armed:
-            self.core.set_setpoint(sp)
-
-    def _offboard_stream_ok(self, now_s: float) -> bool:
-        if self._sp_last_s is None or self._sp_stream_start_s is None:
-            return False
-        fresh = now_s - self._sp_last_s <= 1.0 / OFFBOARD_MIN_RATE_HZ
-        return fresh and (self._sp_last_s - self._sp_stream_start_s) >= OFFBOARD_MIN_STREAM_S
-
-    def _enter_offboard(self, now_s: float) -> CommandOutcome:
-        if not self._offboard_stream_ok(now_s):
-            if self._sp_last_s is None:
-                why = "no setpoints received"
-            elif now_s - self._sp_last_s > 1.0 / OFFBOARD_MIN_RATE_HZ:
-                why = f"last setpoint {now_s - self._sp_last_s:.1f} s ago"
-            else:
-                streamed = self._sp_last_s - self._sp_stream_start_s
-                why = f"setpoints streaming for only {streamed:.1f} s"
-            return self._deny(
-                f"Offboard denied: needs setpoints at >= {OFFBOARD_MIN_RATE_HZ:g} Hz for "
-                f"{OFFBOARD_MIN_STREAM_S:g} s ({why})"
-            )
-        sp = self._sp_last
-        needs_position = isinstance(sp, VelocitySetpoint | PositionSetpoint)
-        if needs_position and not self.core.estimate_valid:
-            return self._deny("Offboard denied: no valid position/velocity estimate")
-        self._enter(FlightMode.OFFBOARD)
-        if self._armed and sp is not None:
-            self._start_task(None)
-            self.core.set_setpoint(sp)
-        return ACCEPTED
-
     # -----------------------------------------------------------------------------------------
     # Periodic update
 
@@ -440,59 +317,6 @@ class Autopilot(Failsafes, MissionFlight):
         if self._mode is FlightMode.MISSION:
             self._mission_step(t, dt)
         self._check_failsafes(now_s)
-
-    # -- landing and auto-disarm
-
-    def _update_landing(self, t: float, landed: bool) -> None:
-        if not landed:
-            if self._was_landed:
-                self._say(Severity.INFO, "Takeoff detected")
-            self._has_flown = True
-            self._landed_since_s = None
-            self._was_landed = False
-            return
-        if not self._was_landed:
-            self._say(Severity.INFO, "Landing detected")
-            self._was_landed = True
-        if self._landed_since_s is None:
-            self._landed_since_s = t
-        landing_mode = self._mode is FlightMode.LAND or (
-            self._mode is FlightMode.MISSION and self._run.phase == "land"
-        ) or self._mode is FlightMode.RTL
-        if self._has_flown or landing_mode:
-            delay = self._param("COM_DISARM_LAND")
-            if delay > 0 and t - self._landed_since_s >= delay:
-                self._do_disarm("Disarmed after landing")
-        else:
-            delay = self._param("COM_DISARM_PRFLT")
-            if (
-                delay > 0
-                and self._armed_at_s is not None
-                and t - self._armed_at_s >= delay
-                and self._mode is not FlightMode.OFFBOARD
-                and not (self._mode is FlightMode.MISSION and self._run.phase == "takeoff")
-                and not isinstance(self._task, flight_tasks.Takeoff)
-            ):
-                self._do_disarm("Disarmed: no takeoff after arming")
-
-    def _do_disarm(self, text: str) -> None:
-        self.core.disarm()
-        self._armed = False
-        self._say(Severity.INFO, text)
-        self._after_disarm()
-
-    def _after_disarm(self) -> None:
-        self._clear_control()
-        self._armed_at_s = None
-        self._landed_since_s = None
-        self._was_landed = True
-        if self._mode is FlightMode.MISSION and self._run.phase == "land":
-            self._mission_reached(self._run.current)
-            self._run.current = len(self._mission)
-            self._run.phase = "done"
-        if self._mode in (FlightMode.LAND, FlightMode.RTL, FlightMode.TAKEOFF):
-            self._enter(FlightMode.HOLD)
-        self._failsafe_reason = None
 
     # -- tasks
 
@@ -559,3 +383,4 @@ class Autopilot(Failsafes, MissionFlight):
         if meta is not None:
             return float(meta.default)
         raise KeyError(f"autopilot needs parameter {name!r}, absent from the vehicle's parameters")
+
