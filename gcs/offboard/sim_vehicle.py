@@ -31,6 +31,7 @@ from collections import deque
 from collections.abc import Callable
 from typing import Any
 
+from contract.geodetic import GeodeticOrigin
 from contract.modes import FlightMode, LandedState
 from contract.setpoints import PositionSetpoint, RateSetpoint, Setpoint, VelocitySetpoint
 from contract.telemetry import (
@@ -44,7 +45,6 @@ from gcs.offboard.snapshot_parts import snapshot_from_parts
 from gcs.offboard.vehicle import Clock, VehicleError
 from sim_bridge.autopilot import Autopilot
 from sim_bridge.core import SimCore
-from sim_bridge.geodetic import GeodeticOrigin
 
 log = logging.getLogger(__name__)
 
