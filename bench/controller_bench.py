@@ -28,9 +28,9 @@ from typing import Any
 
 import numpy as np
 
+from contract.so3 import exp_so3
 from gcs.offboard.gains import preset_gains
 from gcs.offboard.geometric import GeometricVelocityController
-from gcs.offboard.so3 import exp_so3
 from gcs.offboard.thrust_model import ThrustModel
 
 # Inertial data of the two Table 4.1 vehicles (Typhoon: Gazebo model, thesis mass; custom
@@ -103,7 +103,7 @@ async def _fly_over_mavlink(vehicle: str, speed_m_s: float) -> Any:
     from airframe.spec import load_vehicle_spec
     from gcs.cli.fly_cmd import SimBridgeChild
     from gcs.mission.model import Mission
-    from gcs.offboard.geometric_rate import attitude_rate_factory
+    from gcs.offboard.controllers.attitude_rate import attitude_rate_factory
     from gcs.offboard.guidance_loop import GuidanceConfig
     from gcs.offboard.mavsdk_vehicle import MavsdkVehicle, RealClock
     from gcs.offboard.runner import MissionRunner, RunnerConfig

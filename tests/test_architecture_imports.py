@@ -16,8 +16,9 @@ IO_MODULES = {
 PURE = [
     "gcs/mission/*.py",
     "gcs/offboard/geometric.py", "gcs/offboard/gains.py", "gcs/offboard/thrust_model.py",
-    "gcs/offboard/so3.py", "gcs/offboard/field_feedforward.py", "gcs/offboard/guards.py",
+    "gcs/offboard/field_feedforward.py", "gcs/offboard/guards.py",
     "gcs/offboard/guidance_loop.py", "gcs/offboard/trajectory.py",
+    "gcs/offboard/controllers/*.py", "gcs/offboard/loop_types.py", "gcs/offboard/transit.py",
     "gcs/offboard/link_budget.py", "gcs/offboard/vehicle.py",
     "sim_bridge/mixer.py", "sim_bridge/cascade.py", "sim_bridge/frames.py",
     "sim_bridge/radio_link.py", "sim_bridge/setpoints.py", "sim_bridge/state.py",

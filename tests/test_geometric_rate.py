@@ -18,7 +18,7 @@ from gcs.mission.geometry import compile_path
 from gcs.mission.io import load_mission
 from gcs.mission.model import Mission
 from gcs.mission.sequencer import Sequencer
-from gcs.offboard.geometric_rate import (
+from gcs.offboard.controllers.attitude_rate import (
     AttitudeRateTelemetryError,
     GeometricRateController,
     attitude_rate_factory,

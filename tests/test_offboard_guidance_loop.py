@@ -13,6 +13,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+from contract.frames import wrap_pi
 from gcs.mission.model import Hover, Line, Mission
 from gcs.mission.sequencer import Sequencer, SequencerConfig
 from gcs.offboard.guards import CircleFence, SafetyLimits
@@ -27,7 +28,6 @@ from gcs.offboard.guidance_loop import (
     YawPolicy,
     estimate_jumped,
     rate_limited_yaw,
-    wrap_pi,
 )
 from gcs.offboard.vehicle import FlightMode, PositionSetpoint, VehicleSnapshot, VelocitySetpoint
 

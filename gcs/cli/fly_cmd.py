@@ -380,8 +380,8 @@ def attitude_rate_controller(vehicle: str, gains_path: Path | None = None) -> An
     """
     from airframe.params import ParamError, default_param_path, load_vehicle_params
     from airframe.spec import load_vehicle_spec
+    from gcs.offboard.controllers.attitude_rate import GeometricRateController
     from gcs.offboard.gains import gains_for_vehicle
-    from gcs.offboard.geometric_rate import GeometricRateController
     from gcs.offboard.thrust_model import ThrustModel
 
     spec = load_vehicle_spec(vehicle)

@@ -1,9 +1,11 @@
 """`gcs sim-run MISSION.json`: fly a mission in-process on the simulator and summarise it.
 
-The direct in-process driver (gcs.offboard.inprocess) flies it with --controller: velocity
-(the field's V into the PX4-like velocity cascade, at 50 Hz like the MAVLink offboard
-stream), geometric (thesis eq. 3.5, (f, M) straight into the mixer) or attitude-rate (eq.
-3.5's body rates + thrust into the PX4-like rate loop), both at 100 Hz.
+The direct in-process driver (gcs.offboard.inprocess) flies it with --controller, one of the
+registered plug-ins (gcs.offboard.controllers.registry): velocity (the field's V into the
+PX4-like velocity cascade) and trajectory (the trajectory-tracking baseline's position
+reference into the PX4-like position cascade), at 50 Hz like the MAVLink offboard stream;
+geometric (thesis eq. 3.5, (f, M) straight into the mixer) and attitude-rate (eq. 3.5's
+body rates + thrust into the PX4-like rate loop), at 100 Hz.
 """
 
 from __future__ import annotations
@@ -16,9 +18,9 @@ from typing import Any
 from gcs.cli.output import Progress, emit_json
 from gcs.mission.io import load_mission
 from gcs.mission.validation import MissionError
+from gcs.offboard.controllers.registry import GEOMETRIC as GEOMETRIC_CONTROLLERS
 from gcs.offboard.inprocess import CONTROLLERS, InProcessFlightError, fly_mission
 
-GEOMETRIC_CONTROLLERS = ("geometric", "attitude-rate")
 VELOCITY_GUIDANCE_HZ = 50.0
 GEOMETRIC_GUIDANCE_HZ = 100.0
 
@@ -71,9 +73,10 @@ def register(sub: argparse._SubParsersAction) -> None:
         "--controller",
         choices=CONTROLLERS,
         default="velocity",
-        help="velocity: V into the PX4-like velocity cascade (default); geometric: thesis "
-        "eq. 3.5, (f, M) straight into the mixer; attitude-rate: eq. 3.5's body rates + "
-        "thrust into the PX4-like rate loop",
+        help="velocity: V into the PX4-like velocity cascade (default); trajectory: the "
+        "trajectory-tracking baseline (position + velocity + acceleration reference); "
+        "geometric: thesis eq. 3.5, (f, M) straight into the mixer; attitude-rate: eq. "
+        "3.5's body rates + thrust into the PX4-like rate loop",
     )
     p.add_argument(
         "--gains",

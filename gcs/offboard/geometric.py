@@ -51,8 +51,7 @@ from typing import Protocol
 import numpy as np
 
 from airframe.spec import GRAVITY_M_S2, VehicleSpec
-from gcs.offboard.gains import GeometricGains
-from gcs.offboard.so3 import (
+from contract.so3 import (
     cross3,
     det3,
     hat,
@@ -64,6 +63,7 @@ from gcs.offboard.so3 import (
     vee,
     yaw_of,
 )
+from gcs.offboard.gains import GeometricGains
 from gcs.offboard.thrust_model import ThrustModel
 
 E3 = np.array([0.0, 0.0, 1.0])

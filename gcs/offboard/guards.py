@@ -18,7 +18,13 @@ from typing import Protocol
 
 import numpy as np
 
-from gcs.offboard.vehicle import PositionSetpoint, RateSetpoint, Setpoint, VelocitySetpoint
+from contract.setpoints import (
+    PositionSetpoint,
+    RateSetpoint,
+    Setpoint,
+    ThrustMomentSetpoint,
+    VelocitySetpoint,
+)
 
 
 class Fence(Protocol):
@@ -281,8 +287,8 @@ def guard_setpoint(sp: Setpoint, pos_ned_m: np.ndarray, limits: SafetyLimits) ->
 
     Velocity: fence/altitude barriers and speed limits. Position: the target is projected into
     the region and its velocity feed-forward guarded like a velocity setpoint at the target.
-    Rate setpoints carry no position or velocity: returned unchanged (their controller limits
-    its own velocity command before converting it).
+    Rate and thrust + moment setpoints carry no position or velocity: returned unchanged
+    (their controller limits its own velocity command before converting it).
     """
     if isinstance(sp, VelocitySetpoint):
         v, applied = guard_velocity(np.asarray(sp.vel_ned_m_s), pos_ned_m, limits)
@@ -306,7 +312,7 @@ def guard_setpoint(sp: Setpoint, pos_ned_m: np.ndarray, limits: SafetyLimits) ->
         return GuardResult(
             PositionSetpoint(_vec3(p), vel, acc, sp.yaw_rad, sp.yaw_rate_rad_s), applied
         )
-    if isinstance(sp, RateSetpoint):
+    if isinstance(sp, RateSetpoint | ThrustMomentSetpoint):
         return GuardResult(sp, ())
     raise TypeError(f"not a setpoint: {type(sp).__name__}")
 

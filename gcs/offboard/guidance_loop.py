@@ -27,7 +27,6 @@ clock. No I/O, no asyncio: drivers (gcs.offboard.runner) call it.
 
 from __future__ import annotations
 
-import enum
 import math
 from collections import deque
 from collections.abc import Sequence
@@ -36,36 +35,56 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from gcs.offboard.guards import SafetyLimits, guard_setpoint, telemetry_staleness
-from gcs.offboard.vehicle import (
-    FlightMode,
-    PositionSetpoint,
-    Setpoint,
-    VehicleSnapshot,
-    VelocitySetpoint,
+from contract.frames import wrap_pi
+from contract.modes import FlightMode
+from contract.setpoints import Setpoint, VelocitySetpoint
+from contract.telemetry import VehicleSnapshot
+from gcs.offboard.controllers.base import (
+    ControlKind,
+    Controller,
+    ControlRequest,
+    GuidanceLike,
+    vec3,
 )
+from gcs.offboard.controllers.trajectory import TrajectoryController
+from gcs.offboard.controllers.velocity import VelocityController
+from gcs.offboard.guards import SafetyLimits, guard_setpoint, telemetry_staleness
+from gcs.offboard.loop_types import (
+    Action,
+    Decision,
+    GuidanceConfig,
+    LoopEvent,
+    Phase,
+    YawPolicy,
+)
+from gcs.offboard.transit import Transit
+
+__all__ = [
+    "Action",
+    "ControlKind",
+    "ControlRequest",
+    "Controller",
+    "Decision",
+    "GuidanceConfig",
+    "GuidanceLike",
+    "GuidanceLoop",
+    "LoopEvent",
+    "LoopState",
+    "Phase",
+    "SequencerLike",
+    "TrajectoryController",
+    "Transit",
+    "VelocityController",
+    "YawPolicy",
+    "estimate_jumped",
+    "rate_limited_yaw",
+    "wrap_pi",
+]
 
 
 # ---------------------------------------------------------------------------------------------
 # Interfaces of the parts the loop drives
 # ---------------------------------------------------------------------------------------------
-class GuidanceLike(Protocol):
-    """What the loop reads from one sequencer step (gcs.mission.sequencer.GuidanceOutput)."""
-
-    vel_ned_m_s: Any
-    x_star: Any
-    d_vec: Any
-    tangent: Any
-    distance_m: float
-    segment_index: int
-    segment_kind: Any
-    segment_progress: float
-    mission_progress: float
-    eta_trav: float
-    eta_conv: float
-    complete: bool
-
-
 class SequencerLike(Protocol):
     """The mission sequencer (gcs.mission.sequencer.Sequencer)."""
 
@@ -82,174 +101,9 @@ class SequencerLike(Protocol):
     def request_reacquire(self, reason: str) -> None: ...
 
 
-class Controller(Protocol):
-    """Turns guidance into a setpoint. Implementations: velocity pass-through, trajectory
-    tracking, attitude-rate (geometric). ``finished`` says when its part of the flight is done.
-    """
-
-    name: str
-
-    def start(self, t_s: float, snap: VehicleSnapshot) -> None:
-        """Called once when path following begins."""
-        ...
-
-    def control(
-        self,
-        t_s: float,
-        snap: VehicleSnapshot,
-        guidance: GuidanceLike,
-        vel_cmd_ned_m_s: np.ndarray,
-        yaw_rad: float,
-    ) -> Setpoint:
-        """The setpoint for this tick, from the commanded velocity [m/s NED] and yaw [rad]."""
-        ...
-
-    def live(self, t_s: float, request: ControlRequest) -> None:
-        """A live control (pause/resume/reverse/speed) the controller may need to follow."""
-        ...
-
-    def finished(self, t_s: float, guidance: GuidanceLike) -> bool:
-        """True once the path is done from this controller's point of view."""
-        ...
-
-    def hold_point(self, t_s: float, guidance: GuidanceLike) -> np.ndarray:
-        """Where to hover after the path is done [m NED]."""
-        ...
-
-
-# ---------------------------------------------------------------------------------------------
-# Value types
-# ---------------------------------------------------------------------------------------------
-class ControlKind(enum.StrEnum):
-    """Live controls an operator (CLI, web app, scenario) can send while flying."""
-
-    PAUSE = "pause"
-    RESUME = "resume"
-    REVERSE = "reverse"
-    SET_SPEED = "set-speed"
-    HOLD = "hold"
-    LAND = "land"
-    RTL = "rtl"
-
-
-@dataclass(frozen=True, slots=True)
-class ControlRequest:
-    """One live control. ``speed_m_s``: SET_SPEED's eta_trav [m/s] (negative flies backwards,
-    None returns to the planned speeds); ``ramp_s``: blend time of any speed change [s]."""
-
-    kind: ControlKind
-    speed_m_s: float | None = None
-    ramp_s: float = 1.0
-
-
-class Action(enum.StrEnum):
-    """What the driver must do besides (or instead of) sending the setpoint."""
-
-    CONTINUE = "continue"
-    HOLD = "hold"
-    LAND = "land"
-    RTL = "rtl"
-    STOP_STREAMING = "stop-streaming"
-
-
-class YawPolicy(enum.StrEnum):
-    """Hold the heading the vehicle had when following began, or face along the path."""
-
-    HOLD = "hold"
-    ALONG_PATH = "along-path"
-
-
-class Phase(enum.StrEnum):
-    """Where the loop is: flying to the path start, following the path, hovering at the end,
-    or done."""
-
-    TRANSIT = "transit"
-    FOLLOW = "follow"
-    FINISH = "finish"
-    DONE = "done"
-
-
-@dataclass(frozen=True, slots=True)
-class LoopEvent:
-    """Something worth a line in the record: time [s], kind and a human-readable detail."""
-
-    t_s: float
-    kind: str
-    detail: str
-
-
-@dataclass(frozen=True)
-class Decision:
-    """The outcome of one tick.
-
-    setpoint: what to send now (None: send nothing); action: what else to do; reason: why,
-    for any action but CONTINUE; guidance: the sequencer output (None when it did not run);
-    raw_setpoint: the controller's setpoint before the guards; guards: names of the guards
-    that changed it; stale: "ok" | "brake" | "hold"; events: new events this tick.
-    """
-
-    t_s: float
-    setpoint: Setpoint | None
-    action: Action
-    reason: str = ""
-    phase: Phase = Phase.FOLLOW
-    guidance: GuidanceLike | None = None
-    raw_setpoint: Setpoint | None = None
-    guards: tuple[str, ...] = ()
-    stale: str = "ok"
-    yaw_rad: float | None = None
-    events: tuple[LoopEvent, ...] = ()
-
-
-@dataclass(frozen=True)
-class GuidanceConfig:
-    """Tuning of the decision core (all times [s], distances [m], speeds [m/s]).
-
-    stale_after_s / hold_after_s: position age that triggers braking / Hold.
-    reset_margin_m, reset_max_acc_m_s2: an estimate moving more than
-    (|v| + a_max dt) dt + margin between two samples counts as a reset.
-    yaw_policy, yaw_rate_max_rad_s: heading policy and its rate limit.
-    finish_hover_s, finish_action ("land" | "hold"), finish_speed_m_s, finish_gain_1_s: the
-    hover at the end of the mission and how it converges to the end point.
-    """
-
-    stale_after_s: float = 0.5
-    hold_after_s: float = 1.0
-    reset_margin_m: float = 0.3
-    reset_max_acc_m_s2: float = 10.0
-    yaw_policy: YawPolicy = YawPolicy.HOLD
-    yaw_rate_max_rad_s: float = math.radians(60.0)
-    finish_hover_s: float = 2.0
-    finish_action: str = "land"
-    finish_speed_m_s: float = 0.3
-    finish_gain_1_s: float = 1.0
-
-    def __post_init__(self) -> None:
-        if not 0.0 < self.stale_after_s <= self.hold_after_s:
-            raise ValueError(
-                "GuidanceConfig: need 0 < stale_after_s <= hold_after_s, got "
-                f"{self.stale_after_s}, {self.hold_after_s}"
-            )
-        if self.finish_action not in ("land", "hold"):
-            raise ValueError(
-                f"GuidanceConfig.finish_action must be 'land' or 'hold', got {self.finish_action!r}"
-            )
-        for name in ("reset_margin_m", "finish_hover_s"):
-            if getattr(self, name) < 0.0:
-                raise ValueError(f"GuidanceConfig.{name} must be >= 0")
-        for name in ("yaw_rate_max_rad_s", "finish_speed_m_s", "finish_gain_1_s"):
-            if not getattr(self, name) > 0.0:
-                raise ValueError(f"GuidanceConfig.{name} must be > 0")
-
-
 # ---------------------------------------------------------------------------------------------
 # Small pure helpers
 # ---------------------------------------------------------------------------------------------
-def wrap_pi(angle_rad: float) -> float:
-    """Angle wrapped into [-pi, pi)."""
-    return (angle_rad + math.pi) % (2.0 * math.pi) - math.pi
-
-
 def rate_limited_yaw(prev_rad: float, target_rad: float, max_step_rad: float) -> float:
     """Move from prev towards target [rad] by at most max_step_rad, the short way round."""
     err = wrap_pi(target_rad - prev_rad)
@@ -273,156 +127,6 @@ def estimate_jumped(
     moved = float(np.linalg.norm(np.asarray(pos) - np.asarray(prev_pos)))
     bound = (float(np.linalg.norm(prev_vel)) + max_acc_m_s2 * dt) * dt + margin_m
     return moved > bound, moved, bound
-
-
-def _vec(x: Any) -> np.ndarray:
-    return np.asarray(x, dtype=float).reshape(3)
-
-
-def _tuple3(v: np.ndarray) -> tuple[float, float, float]:
-    return (float(v[0]), float(v[1]), float(v[2]))
-
-
-# ---------------------------------------------------------------------------------------------
-# Controllers
-# ---------------------------------------------------------------------------------------------
-class VelocityController:
-    """Velocity pass-through: the field's velocity V goes to PX4's velocity controller."""
-
-    name = "velocity"
-
-    def start(self, t_s: float, snap: VehicleSnapshot) -> None:
-        return None
-
-    def control(
-        self,
-        t_s: float,
-        snap: VehicleSnapshot,
-        guidance: GuidanceLike,
-        vel_cmd_ned_m_s: np.ndarray,
-        yaw_rad: float,
-    ) -> Setpoint:
-        return VelocitySetpoint(_tuple3(vel_cmd_ned_m_s), yaw_rad)
-
-    def live(self, t_s: float, request: ControlRequest) -> None:
-        return None
-
-    def finished(self, t_s: float, guidance: GuidanceLike) -> bool:
-        return bool(guidance.complete)
-
-    def hold_point(self, t_s: float, guidance: GuidanceLike) -> np.ndarray:
-        return _vec(guidance.x_star)
-
-
-class ReferenceLike(Protocol):
-    """One sample of a time-parameterised reference (gcs.offboard.trajectory.Reference)."""
-
-    pos_ned_m: Any
-    vel_ned_m_s: Any
-    acc_ned_m_s2: Any
-    segment_index: int
-    complete: bool
-
-
-class TimedReferenceLike(Protocol):
-    """gcs.offboard.trajectory.TimedReference: ``at(t_s)`` along the path from t = 0."""
-
-    def at(self, t_s: float) -> ReferenceLike: ...
-
-
-class TrajectoryController:
-    """The thesis's comparison controller: a reference moving along the path in time.
-
-    Streams position + velocity (+ acceleration) setpoints from ``reference.at(tau)``. The
-    reference time tau advances at ``rate`` x real time: live controls change the rate
-    (pause -> 0, resume -> 1, reverse -> -rate, set_speed -> v / nominal speed) through a
-    linear ramp, and the velocity/acceleration feed-forwards are scaled by rate / rate^2.
-    The reference ignores where the vehicle is (that is the point of the comparison).
-    """
-
-    name = "trajectory"
-
-    def __init__(
-        self,
-        reference: TimedReferenceLike,
-        nominal_speed_m_s: float,
-        send_acceleration: bool = True,
-    ):
-        if not nominal_speed_m_s > 0.0:
-            raise ValueError(f"nominal_speed_m_s must be > 0, got {nominal_speed_m_s}")
-        self.reference = reference
-        self.nominal_speed_m_s = float(nominal_speed_m_s)
-        self.send_acceleration = send_acceleration
-        self.tau_s = 0.0
-        self.rate = 1.0
-        self._paused = False
-        self._direction = 1.0
-        self._speed_ratio = 1.0
-        self._rate_target = 1.0
-        self._rate_slope = 0.0
-        self._t_last: float | None = None
-        self._last_ref: ReferenceLike | None = None
-
-    def start(self, t_s: float, snap: VehicleSnapshot) -> None:
-        self._t_last = t_s
-        self.tau_s = 0.0
-
-    def live(self, t_s: float, request: ControlRequest) -> None:
-        k = request.kind
-        if k == ControlKind.PAUSE:
-            self._paused = True
-        elif k == ControlKind.RESUME:
-            self._paused = False
-        elif k == ControlKind.REVERSE:
-            self._direction = -self._direction
-        elif k == ControlKind.SET_SPEED and request.speed_m_s is None:
-            self._direction, self._speed_ratio = 1.0, 1.0
-        elif k == ControlKind.SET_SPEED:
-            assert request.speed_m_s is not None
-            self._direction = -1.0 if request.speed_m_s < 0.0 else 1.0
-            self._speed_ratio = abs(request.speed_m_s) / self.nominal_speed_m_s
-        else:
-            return
-        target = 0.0 if self._paused else self._direction * self._speed_ratio
-        self._rate_target = target
-        delta = abs(target - self.rate)
-        self._rate_slope = math.inf if request.ramp_s <= 0.0 else delta / request.ramp_s
-
-    def _advance(self, t_s: float) -> None:
-        dt = 0.0 if self._t_last is None else max(t_s - self._t_last, 0.0)
-        self._t_last = t_s
-        if self.rate != self._rate_target:
-            step = self._rate_slope * dt
-            if math.isinf(step) or abs(self._rate_target - self.rate) <= step:
-                self.rate = self._rate_target
-            else:
-                self.rate += math.copysign(step, self._rate_target - self.rate)
-        self.tau_s = max(0.0, self.tau_s + self.rate * dt)
-
-    def control(
-        self,
-        t_s: float,
-        snap: VehicleSnapshot,
-        guidance: GuidanceLike,
-        vel_cmd_ned_m_s: np.ndarray,
-        yaw_rad: float,
-    ) -> Setpoint:
-        self._advance(t_s)
-        ref = self.reference.at(self.tau_s)
-        self._last_ref = ref
-        vel = _vec(ref.vel_ned_m_s) * self.rate
-        acc = None
-        if self.send_acceleration and ref.acc_ned_m_s2 is not None:
-            acc = _tuple3(_vec(ref.acc_ned_m_s2) * self.rate * self.rate)
-        return PositionSetpoint(_tuple3(_vec(ref.pos_ned_m)), _tuple3(vel), acc, yaw_rad)
-
-    def finished(self, t_s: float, guidance: GuidanceLike) -> bool:
-        return self._last_ref is not None and bool(self._last_ref.complete) and self.rate >= 0.0
-
-    def hold_point(self, t_s: float, guidance: GuidanceLike) -> np.ndarray:
-        if self._last_ref is None:
-            return _vec(guidance.x_star)
-        return _vec(self._last_ref.pos_ned_m)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -700,8 +404,8 @@ class GuidanceLoop:
                 guidance=st.last_guidance,
             )
 
-        pos = _vec(snap.pos_ned_m)
-        vel = _vec(snap.vel_ned_m_s) if snap.vel_ned_m_s is not None else np.zeros(3)
+        pos = vec3(snap.pos_ned_m)
+        vel = vec3(snap.vel_ned_m_s) if snap.vel_ned_m_s is not None else np.zeros(3)
 
         # 4. estimate resets
         self._detect_reset(now_s, snap, pos, vel)
@@ -747,7 +451,7 @@ class GuidanceLoop:
                 return self._end(now_s, action, "mission complete", guidance=g)
             vel_cmd = self._finish_velocity(pos, st.finish_point_ned_m)
         else:
-            vel_cmd = _vec(g.vel_ned_m_s)
+            vel_cmd = vec3(g.vel_ned_m_s)
         raw = self.controller.control(mt, snap, g, vel_cmd, yaw)
 
         # 7. guards
@@ -831,7 +535,7 @@ class GuidanceLoop:
     def _yaw(self, g: GuidanceLike, dt: float, yaw_prev: float) -> float:
         if self.config.yaw_policy == YawPolicy.HOLD:
             return self._hold_yaw
-        t = _vec(g.tangent) * (1.0 if float(g.eta_trav) >= 0.0 else -1.0)
+        t = vec3(g.tangent) * (1.0 if float(g.eta_trav) >= 0.0 else -1.0)
         moving = abs(float(g.eta_trav)) > 1e-3
         if not moving or float(np.hypot(t[0], t[1])) < 0.2:
             return yaw_prev
@@ -844,56 +548,3 @@ class GuidanceLoop:
         if n > self.config.finish_speed_m_s:
             v *= self.config.finish_speed_m_s / n
         return v
-
-
-# ---------------------------------------------------------------------------------------------
-# Transit to the path start (pure)
-# ---------------------------------------------------------------------------------------------
-class Transit:
-    """A straight, constant-speed position reference from ``start`` to ``goal`` [m NED].
-
-    ``setpoint(t)`` gives the PositionSetpoint at clock time t [s] (with velocity feed-forward
-    while moving); ``arrived(pos, vel)`` is True within ``tolerance_m`` and below
-    ``settle_speed_m_s`` once the reference has reached the goal.
-    """
-
-    def __init__(
-        self,
-        start_ned_m: np.ndarray,
-        goal_ned_m: np.ndarray,
-        speed_m_s: float,
-        t0_s: float,
-        yaw_rad: float,
-        tolerance_m: float = 0.15,
-        settle_speed_m_s: float = 0.1,
-    ):
-        if not speed_m_s > 0.0:
-            raise ValueError(f"transit speed must be > 0, got {speed_m_s}")
-        self.start = _vec(start_ned_m)
-        self.goal = _vec(goal_ned_m)
-        self.speed_m_s = float(speed_m_s)
-        self.t0_s = float(t0_s)
-        self.yaw_rad = float(yaw_rad)
-        self.tolerance_m = tolerance_m
-        self.settle_speed_m_s = settle_speed_m_s
-        d = self.goal - self.start
-        self.length_m = float(np.linalg.norm(d))
-        self.direction = d / self.length_m if self.length_m > 1e-9 else np.zeros(3)
-        self.duration_s = self.length_m / self.speed_m_s
-
-    def setpoint(self, t_s: float) -> PositionSetpoint:
-        """The reference at clock time t_s."""
-        s = min(max(t_s - self.t0_s, 0.0), self.duration_s)
-        pos = self.start + self.direction * self.speed_m_s * s
-        moving = s < self.duration_s
-        vel = self.direction * self.speed_m_s if moving else np.zeros(3)
-        return PositionSetpoint(_tuple3(pos), _tuple3(vel), None, self.yaw_rad)
-
-    def arrived(self, t_s: float, pos_ned_m: np.ndarray, vel_ned_m_s: np.ndarray) -> bool:
-        """True when the reference is at the goal and the vehicle has settled there."""
-        if t_s - self.t0_s < self.duration_s:
-            return False
-        err = float(np.linalg.norm(_vec(pos_ned_m) - self.goal))
-        return (
-            err <= self.tolerance_m and float(np.linalg.norm(vel_ned_m_s)) <= self.settle_speed_m_s
-        )

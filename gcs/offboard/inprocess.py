@@ -43,23 +43,30 @@ from typing import Any
 import numpy as np
 
 from airframe.spec import VehicleSpec
+from contract.modes import FlightMode, LandedState
+from contract.setpoints import Setpoint
+from contract.so3 import quat_to_rot, yaw_of
+from contract.state import VehicleState
+from contract.telemetry import Health, VehicleSnapshot
 from gcs.mission.geometry import CompiledPath, compile_path
 from gcs.mission.model import Mission
 from gcs.mission.sequencer import Sequencer, SequencerConfig
-from gcs.offboard.field_feedforward import (
-    drag_feedforward_ned_m_s2,
-    field_feedforward_ned_m_s2,
+from gcs.offboard.controllers.base import ControlKind, Controller, ControlRequest
+from gcs.offboard.controllers.registry import (
+    GEOMETRIC,
+    IN_PROCESS,
+    ControllerOptions,
+    make_controller,
 )
 from gcs.offboard.gains import GeometricGains, preset_gains
-from gcs.offboard.geometric import GeometricVelocityController
-from gcs.offboard.so3 import quat_to_rot, yaw_of
+from gcs.offboard.guards import SafetyLimits
 from sim_bridge.core import SimCore, SimEvent
 from sim_bridge.flight_tasks import Hold, Land, Takeoff
-from sim_bridge.setpoints import RateSetpoint, Setpoint, ThrustMomentSetpoint, VelocitySetpoint
-from sim_bridge.state import VehicleState
 from sim_bridge.world import Cylinder, World
 
-CONTROLLERS = ("velocity", "geometric", "attitude-rate")
+CONTROLLERS = IN_PROCESS
+COMMAND_CONTROLLERS = ("velocity", "geometric", "attitude-rate")
+"""What fly_velocity_commands flies (the trajectory baseline needs a path)."""
 GUIDANCE_HZ = 100.0  # SimCore's outer-loop rate, the rate of its velocity estimate
 TAKEOFF_TIMEOUT_S = 60.0
 LAND_TIMEOUT_S = 120.0
@@ -73,90 +80,75 @@ class InProcessFlightError(RuntimeError):
     """The in-process flight could not be set up or flown (bad option, takeoff failed)."""
 
 
-# -- control laws: velocity command -> sim_bridge setpoint -----------------------------------
+# -- the controller plug-ins ------------------------------------------------------------------
 
 
-class VelocityLaw:
-    """The velocity command as a VelocitySetpoint for the PX4-like cascade."""
-
-    def setpoint(
-        self,
-        t_s: float,
-        est: VehicleState,
-        vel_cmd_ned_m_s: np.ndarray,
-        yaw_rad: float | None,
-        field_ff_ned_m_s2: np.ndarray | None,
-    ) -> Setpoint:
-        """VelocitySetpoint(vel_cmd [m/s NED], yaw [rad]); the feed-forward is unused."""
-        v = vel_cmd_ned_m_s
-        return VelocitySetpoint((float(v[0]), float(v[1]), float(v[2])), yaw_rad)
-
-
-class GeometricLaw:
-    """Thesis eq. 3.5 -> (f, M) for the mixer, or body rates + thrust (rate_output)."""
-
-    def __init__(self, spec: VehicleSpec, gains: GeometricGains, rate_output: bool,
-                 drag_feed_forward: bool) -> None:  # fmt: skip
-        self.spec = spec
-        self.ctrl = GeometricVelocityController.from_spec(spec, gains)
-        self.rate_output = rate_output
-        self.drag_feed_forward = drag_feed_forward
-        self._t_prev: float | None = None
-
-    def setpoint(
-        self,
-        t_s: float,
-        est: VehicleState,
-        vel_cmd_ned_m_s: np.ndarray,
-        yaw_rad: float | None,
-        field_ff_ned_m_s2: np.ndarray | None,
-    ) -> Setpoint:
-        """Setpoint from the estimate (velocity, attitude, body rates), the command [m/s
-        NED], an optional acceleration feed-forward [m/s^2 NED] and the yaw [rad]."""
-        dt = 1.0 / GUIDANCE_HZ if self._t_prev is None else t_s - self._t_prev
-        self._t_prev = t_s
-        r = quat_to_rot(est.q_wxyz)
-        acc_ff = field_ff_ned_m_s2
-        if self.drag_feed_forward:
-            s = self.spec
-            drag = drag_feedforward_ned_m_s2(vel_cmd_ned_m_s, r, s.mass_kg,
-                                             s.drag_coeff_n_per_m_s, s.quad_drag)  # fmt: skip
-            acc_ff = drag if acc_ff is None else acc_ff + drag
-        yaw = yaw_of(r) if yaw_rad is None else yaw_rad
-        out = self.ctrl.update(dt, est.vel_ned_m_s, r, est.omega_frd_rad_s, vel_cmd_ned_m_s,
-                               acc_ff, yaw)  # fmt: skip
-        if self.rate_output:
-            w = out.rates_sp_frd_rad_s
-            return RateSetpoint((float(w[0]), float(w[1]), float(w[2])), float(out.thrust_norm))
-        m = out.moment_frd_nm
-        return ThrustMomentSetpoint(float(out.thrust_n), (float(m[0]), float(m[1]), float(m[2])))
-
-
-ControlLaw = VelocityLaw | GeometricLaw
-
-
-def check_controller(controller: str) -> None:
-    """Raise InProcessFlightError unless `controller` is one of CONTROLLERS."""
-    if controller not in CONTROLLERS:
+def check_controller(controller: str, allowed: tuple[str, ...] = CONTROLLERS) -> None:
+    """Raise InProcessFlightError unless `controller` is one of `allowed`."""
+    if controller not in allowed:
         raise InProcessFlightError(
-            f"unknown controller {controller!r}; choose one of {', '.join(CONTROLLERS)}"
+            f"unknown controller {controller!r}; choose one of {', '.join(allowed)}"
         )
 
 
-def make_law(
+def make_inprocess_controller(
     controller: str,
     vehicle: str,
     spec: VehicleSpec,
+    path: CompiledPath | None = None,
+    mission: Mission | None = None,
     gains: GeometricGains | None = None,
+    feed_forward: bool = True,
     drag_feed_forward: bool = True,
-) -> ControlLaw:
-    """The control law of `controller` for `vehicle` with its `spec` (gains default to the
-    vehicle's Table 4.1 preset)."""
+    limits: SafetyLimits | None = None,
+    field_ff_when_guarded: bool = False,
+) -> Controller:
+    """The registered plug-in `controller` for `vehicle` with its `spec` (gains default to
+    the vehicle's Table 4.1 preset; without a path, no field feed-forward)."""
     check_controller(controller)
-    if controller == "velocity":
-        return VelocityLaw()
-    return GeometricLaw(spec, gains or preset_gains(vehicle), controller == "attitude-rate",
-                        drag_feed_forward)  # fmt: skip
+    options = ControllerOptions(
+        spec=spec,
+        gains=gains or preset_gains(vehicle),
+        limits=limits,
+        field_feed_forward=feed_forward,
+        drag_feed_forward=drag_feed_forward,
+        field_ff_when_guarded=field_ff_when_guarded,
+    )
+    return make_controller(controller, path, mission, options)
+
+
+def snapshot_of(core: SimCore, samples: int) -> VehicleSnapshot:
+    """The core's estimate as the controllers' VehicleSnapshot (stamped now, OFFBOARD,
+    ``samples`` position samples so far; truth position beside it)."""
+    est = core.estimate
+    truth = core.truth
+    q = tuple(float(v) for v in est.q_wxyz)
+    return VehicleSnapshot(
+        t_s=core.t_s,
+        connected=True,
+        pos_ned_m=tuple(float(v) for v in est.pos_ned_m),  # type: ignore[arg-type]
+        vel_ned_m_s=tuple(float(v) for v in est.vel_ned_m_s),  # type: ignore[arg-type]
+        pos_t_s=core.t_s,
+        position_samples=samples,
+        yaw_rad=yaw_of(quat_to_rot(q)),  # type: ignore[arg-type]
+        q_wxyz=q,  # type: ignore[arg-type]
+        omega_frd_rad_s=tuple(float(v) for v in est.omega_frd_rad_s),  # type: ignore[arg-type]
+        attitude_t_s=core.t_s,
+        armed=core.armed,
+        flight_mode=FlightMode.OFFBOARD,
+        mode_t_s=None,
+        landed_state=LandedState.ON_GROUND if core.landed else LandedState.IN_AIR,
+        health=Health(
+            local_position_ok=core.estimate_valid,
+            global_position_ok=True,
+            home_position_ok=True,
+            armable=True,
+            sensors_ok=True,
+        ),
+        reset_counter=int(core.estimate_reset_counter),
+        truth_pos_ned_m=tuple(float(v) for v in truth.pos_ned_m),  # type: ignore[arg-type]
+        truth_t_s=core.t_s,
+    )
 
 
 # -- the lockstep loop ------------------------------------------------------------------------
@@ -429,8 +421,9 @@ def fly_mission(
     path = compile_path(mission)
     core = SimCore(vehicle, world=world if world is not None else world_for_mission(mission),
                    seed=seed)  # fmt: skip
-    law = make_law(controller, vehicle, core.spec, gains, drag_feed_forward)
-    geometric = controller != "velocity"
+    ctrl = make_inprocess_controller(controller, vehicle, core.spec, path, mission, gains,
+                                     feed_forward, drag_feed_forward)  # fmt: skip
+    geometric = controller in GEOMETRIC
     yaw0 = yaw_of(quat_to_rot(core.truth.q_wxyz))
     reach_start(core, np.array(path.start_point, dtype=float), yaw0, settle)
 
@@ -440,29 +433,31 @@ def fly_mission(
     schedule = list(mission.speed_schedule)
     trace = _Trace()
     t_follow0 = core.t_s
-    state: dict[str, Any] = {"done": False, "next_report": 1.0, "first": True}
+    state: dict[str, Any] = {"done": False, "next_report": 1.0, "first": True, "samples": 0}
+
+    def set_speed(t_s: float, speed: float | None, ramp_s: float) -> None:
+        seq.set_speed(speed, ramp_s, t_s=t_s)
+        ctrl.live(t_s, ControlRequest(ControlKind.SET_SPEED, speed, ramp_s))
 
     def tick(t_s: float, est: VehicleState) -> Setpoint:
+        state["samples"] += 1
+        snap = snapshot_of(core, state["samples"])
         if state["first"]:
             state["first"] = False
             seq.step(est.pos_ned_m, t_s)
+            ctrl.start(t_s, snap)
             if speed_m_s is not None:
-                seq.set_speed(speed_m_s, ramp_s=2.0, t_s=t_s)
+                set_speed(t_s, speed_m_s, 2.0)
         while schedule and t_s - t_follow0 >= schedule[0].t_s:
             change = schedule.pop(0)
-            seq.set_speed(change.speed, change.ramp_s, t_s=t_s)
+            set_speed(t_s, change.speed, change.ramp_s)
         g = seq.step(est.pos_ned_m, t_s)
-        if g.complete:
+        if ctrl.finished(t_s, g):
             state["done"] = True
         if progress is not None and t_s - t_follow0 >= state["next_report"]:
             state["next_report"] += 1.0
             progress(t_s - t_follow0, nominal_s)
-        acc_ff = (
-            field_feedforward_ned_m_s2(seq.active_segment, est.pos_ned_m, est.vel_ned_m_s, g)
-            if geometric and feed_forward
-            else None
-        )
-        sp = law.setpoint(t_s, est, g.vel_ned_m_s, yaw0, acc_ff)
+        sp = ctrl.control(t_s, snap, g, g.vel_ned_m_s, yaw0)
         trace.add(core)
         return sp
 
@@ -524,21 +519,28 @@ def fly_velocity_commands(
     seed: int = 0,
 ) -> VelocityRunResult:
     """Hover at start_ned_m, then fly commands(t) [m/s NED] (t from the first command) for
-    duration_s with one of CONTROLLERS; the geometric controllers get no feed-forward other
+    duration_s with one of COMMAND_CONTROLLERS; the geometric controllers get no feed-forward other
     than the airframe drag at the command (drag_feed_forward)."""
-    check_controller(controller)
+    check_controller(controller, COMMAND_CONTROLLERS)
     core = SimCore(vehicle, world=world if world is not None else World(), seed=seed)
     yaw0 = yaw_of(quat_to_rot(core.truth.q_wxyz))
     reach_start(core, np.array(start_ned_m, dtype=float), yaw0)
-    law = make_law(controller, vehicle, core.spec, gains, drag_feed_forward)
+    ctrl = make_inprocess_controller(controller, vehicle, core.spec, gains=gains,
+                                     feed_forward=False,
+                                     drag_feed_forward=drag_feed_forward)  # fmt: skip
     t0 = core.t_s
     cmds: list[np.ndarray] = []
     trace = _Trace()
+    samples = [0]
 
     def tick(t_s: float, est: VehicleState) -> Setpoint:
         v_cmd = np.asarray(commands(t_s - t0), dtype=float)
         cmds.append(v_cmd)
-        sp = law.setpoint(t_s, est, v_cmd, yaw0, None)
+        samples[0] += 1
+        snap = snapshot_of(core, samples[0])
+        if samples[0] == 1:
+            ctrl.start(t_s, snap)
+        sp = ctrl.control(t_s, snap, None, v_cmd, yaw0)
         trace.add(core)
         return sp
 

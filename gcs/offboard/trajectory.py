@@ -125,6 +125,10 @@ class TimedReference:
                 ramp_next = True
         self._starts = [it.t_start for it in self._items]
         self.duration_s = t
+        self.max_speed_m_s = max(
+            (v for it in self._items if isinstance(it, _Run) for v in it.speeds), default=0.0
+        )
+        """The fastest segment speed of the reference [m/s]."""
 
     def segment_start_times(self) -> list[float]:
         """When the reference reaches the start of each segment [s, absolute]."""

@@ -24,29 +24,23 @@ from typing import Any
 
 import numpy as np
 
+from contract.setpoints import Setpoint
+from contract.so3 import quat_to_rot, yaw_of
 from gcs.mission.geometry import compile_path
 from gcs.mission.sequencer import Sequencer
-from gcs.offboard.field_feedforward import field_feedforward_ned_m_s2
 from gcs.offboard.guards import SafetyLimits
-from gcs.offboard.guidance_loop import (
-    Action,
-    GuidanceConfig,
-    GuidanceLoop,
-    Phase,
-    VelocityController,
-)
+from gcs.offboard.guidance_loop import Action, ControlKind, GuidanceConfig, GuidanceLoop, Phase
 from gcs.offboard.inprocess import (
     GUIDANCE_HZ,
     InProcessFlightError,
     Settle,
     align_to_outer_tick,
-    make_law,
+    make_inprocess_controller,
     reach_start,
     run_lockstep,
+    snapshot_of,
 )
 from gcs.offboard.runner import limits_from_mission
-from gcs.offboard.so3 import quat_to_rot, yaw_of
-from gcs.offboard.vehicle import FlightMode, Health, LandedState, VehicleSnapshot
 from gcs.scenario.model import Scenario
 from gcs.scenario.runner_flight import ScenarioRunError
 from gcs.scenario.schedule import apply, timeline
@@ -123,38 +117,6 @@ class WorldWind:
         return self._value
 
 
-def _snapshot(core: SimCore, samples: int) -> VehicleSnapshot:
-    est = core.estimate
-    truth = core.truth
-    q = tuple(float(v) for v in est.q_wxyz)
-    return VehicleSnapshot(
-        t_s=core.t_s,
-        connected=True,
-        pos_ned_m=tuple(float(v) for v in est.pos_ned_m),  # type: ignore[arg-type]
-        vel_ned_m_s=tuple(float(v) for v in est.vel_ned_m_s),  # type: ignore[arg-type]
-        pos_t_s=core.t_s,
-        position_samples=samples,
-        yaw_rad=yaw_of(quat_to_rot(q)),
-        q_wxyz=q,  # type: ignore[arg-type]
-        omega_frd_rad_s=tuple(float(v) for v in est.omega_frd_rad_s),  # type: ignore[arg-type]
-        attitude_t_s=core.t_s,
-        armed=core.armed,
-        flight_mode=FlightMode.OFFBOARD,
-        mode_t_s=None,
-        landed_state=LandedState.ON_GROUND if core.landed else LandedState.IN_AIR,
-        health=Health(
-            local_position_ok=core.estimate_valid,
-            global_position_ok=True,
-            home_position_ok=True,
-            armable=True,
-            sensors_ok=True,
-        ),
-        reset_counter=int(core.estimate_reset_counter),
-        truth_pos_ned_m=tuple(float(v) for v in truth.pos_ned_m),  # type: ignore[arg-type]
-        truth_t_s=core.t_s,
-    )
-
-
 class _LoopControls:
     """gcs.scenario.schedule.Controls over a GuidanceLoop (hold/land end the loop)."""
 
@@ -177,14 +139,19 @@ class _LoopControls:
         self.loop.sequencer.request_reacquire(reason)
 
     def hold(self) -> None:
-        from gcs.offboard.guidance_loop import ControlKind
-
         self.loop.abort(ControlKind.HOLD)
 
     def land(self) -> None:
-        from gcs.offboard.guidance_loop import ControlKind
-
         self.loop.abort(ControlKind.LAND)
+
+
+def tracked_velocity(ctrl: Any, sp: Setpoint | None) -> Any:
+    """The velocity [m/s NED] a tick commanded: a velocity or position setpoint's own, else
+    the velocity the geometric controller tracked (after its velocity guards)."""
+    if sp is None:
+        return None
+    vel = getattr(sp, "vel_ned_m_s", None)
+    return vel if vel is not None else ctrl.tracked_vel_ned_m_s
 
 
 def fly_geometric(scenario: Scenario, seed: int, progress: ProgressFn | None = None) -> Trace:
@@ -211,15 +178,14 @@ def fly_geometric(scenario: Scenario, seed: int, progress: ProgressFn | None = N
 
     limits = limits_from_mission(mission, SafetyLimits())
     seq = Sequencer(mission)
-    loop = GuidanceLoop(
-        seq, VelocityController(), limits, GuidanceConfig(finish_action=mission.finish)
-    )
+    ctrl = make_inprocess_controller("geometric", scenario.vehicle, core.spec, path, mission,
+                                     limits=limits, field_ff_when_guarded=True)  # fmt: skip
+    loop = GuidanceLoop(seq, ctrl, limits, GuidanceConfig(finish_action=mission.finish))
     controls = _LoopControls(loop)
     loop.pause(0.0)
-    law = make_law("geometric", scenario.vehicle, core.spec)
     samples = [1]
     align_to_outer_tick(core)
-    loop.start(core.t_s, _snapshot(core, samples[0]))
+    loop.start(core.t_s, snapshot_of(core, samples[0]))
     acts = timeline(scenario)
     st: dict[str, Any] = {
         "released": None,
@@ -231,7 +197,7 @@ def fly_geometric(scenario: Scenario, seed: int, progress: ProgressFn | None = N
         "phase": "",
     }
 
-    def tick(t: float, est: Any) -> Any:
+    def tick(t: float, est: Any) -> Setpoint | None:
         while acts and t >= acts[0].t_s - 1e-9:
             act = acts.pop(0)
             if act.kind == "end":
@@ -245,7 +211,7 @@ def fly_geometric(scenario: Scenario, seed: int, progress: ProgressFn | None = N
             except ValueError as exc:
                 raise ScenarioRunError(f"schedule at t = {act.t_s:g} s: {exc}") from exc
         samples[0] += 1
-        snap = _snapshot(core, samples[0])
+        snap = snapshot_of(core, samples[0])
         d = loop.tick(t, snap)
         g = d.guidance
         in_path = g is not None and d.phase != Phase.TRANSIT
@@ -255,7 +221,7 @@ def fly_geometric(scenario: Scenario, seed: int, progress: ProgressFn | None = N
             snap.truth_pos_ned_m,
             snap.pos_ned_m,
             g.x_star if g is not None else None,
-            d.setpoint.vel_ned_m_s if d.setpoint is not None else None,
+            tracked_velocity(ctrl, d.setpoint),
             core.wind_ned_m_s,
             int(g.segment_index) if in_path else -1,
             float(g.mission_progress) if in_path else 0.0,
@@ -279,15 +245,8 @@ def fly_geometric(scenario: Scenario, seed: int, progress: ProgressFn | None = N
             else:
                 st["ended_by"] = d.reason
             return None
-        sp = d.setpoint
-        assert sp is not None and hasattr(sp, "vel_ned_m_s")
-        field_ff = None
-        if d.phase == Phase.FOLLOW and g is not None:
-            field_ff = field_feedforward_ned_m_s2(
-                seq.active_segment, est.pos_ned_m, est.vel_ned_m_s, g
-            )
         st["t"], st["phase"] = t, d.phase.value
-        return law.setpoint(t, est, np.asarray(sp.vel_ned_m_s, dtype=float), d.yaw_rad, field_ff)
+        return d.setpoint
 
     def after_step() -> None:
         _record_core_events(core, builder, seen)
