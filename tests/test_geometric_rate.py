@@ -14,6 +14,8 @@ import numpy as np
 import pytest
 
 from airframe.spec import GRAVITY_M_S2, load_vehicle_spec
+from contract.setpoints import RateSetpoint
+from contract.telemetry import VehicleSnapshot
 from gcs.mission.geometry import compile_path
 from gcs.mission.io import load_mission
 from gcs.mission.model import Mission
@@ -26,7 +28,6 @@ from gcs.offboard.controllers.attitude_rate import (
 from gcs.offboard.guards import SafetyLimits
 from gcs.offboard.runner import MissionRunner, RunnerConfig
 from gcs.offboard.sim_vehicle import SimVehicle
-from gcs.offboard.vehicle import RateSetpoint, VehicleSnapshot
 
 ROOT = Path(__file__).resolve().parents[1]
 CIRCLE = load_mission(ROOT / "examples" / "thesis-circle.json")

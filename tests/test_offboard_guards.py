@@ -9,6 +9,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from contract.setpoints import PositionSetpoint, RateSetpoint, VelocitySetpoint
 from gcs.offboard.guards import (
     CircleFence,
     PolygonFence,
@@ -19,7 +20,6 @@ from gcs.offboard.guards import (
     guard_velocity,
     telemetry_staleness,
 )
-from gcs.offboard.vehicle import PositionSetpoint, RateSetpoint, VelocitySetpoint
 
 SQUARE = PolygonFence(((-10.0, -10.0), (10.0, -10.0), (10.0, 10.0), (-10.0, 10.0)), "square")
 OPEN = SafetyLimits(max_speed_m_s=5.0, alt_floor_m=None, alt_ceiling_m=None, margin_m=0.5)

@@ -14,6 +14,9 @@ import numpy as np
 import pytest
 
 from contract.frames import wrap_pi
+from contract.modes import FlightMode
+from contract.setpoints import PositionSetpoint, VelocitySetpoint
+from contract.telemetry import VehicleSnapshot
 from gcs.mission.model import Hover, Line, Mission
 from gcs.mission.sequencer import Sequencer, SequencerConfig
 from gcs.offboard.guards import CircleFence, SafetyLimits
@@ -29,7 +32,6 @@ from gcs.offboard.guidance_loop import (
     estimate_jumped,
     rate_limited_yaw,
 )
-from gcs.offboard.vehicle import FlightMode, PositionSetpoint, VehicleSnapshot, VelocitySetpoint
 
 DT = 0.02
 LIMITS = SafetyLimits(max_speed_m_s=2.0, alt_floor_m=0.3, alt_ceiling_m=20.0, margin_m=0.2)
