@@ -9,8 +9,10 @@
   4. estimate resets: an ODOMETRY reset_counter change, or a jump larger than the vehicle
      could have flown since the previous sample, asks the sequencer to re-acquire its segment;
   5. the sequencer step (x*, D, T, segment, progress, commanded velocity V);
-  6. the controller turns V (or its own reference) into a setpoint, the yaw policy picks yaw;
-  7. the safety guards (speed, altitude band, geofence) clamp the setpoint.
+  6. the controller plug-in (gcs.offboard.controllers: velocity, trajectory, geometric f/M,
+     attitude-rate) turns V (or its own reference) into a setpoint, the yaw policy picks yaw;
+  7. the safety guards (speed, altitude band, geofence) clamp the setpoint (rate and
+     thrust + moment setpoints pass: those controllers guard V themselves).
 After the mission completes it hovers at the end for ``finish_hover_s`` then returns the
 finish action (LAND or HOLD).
 
@@ -22,7 +24,9 @@ the mode guard counts from the resume, so the failsafe mode seen before it does 
 loop.
 
 Frames: local NED metres, m/s; yaw radians (0 north, clockwise). Times: seconds on the caller's
-clock. No I/O, no asyncio: drivers (gcs.offboard.runner) call it.
+clock. No I/O, no asyncio: drivers (gcs.offboard.runner, gcs.scenario.sim_adapter) call it.
+The value types live in gcs.offboard.loop_types, the transit in gcs.offboard.transit, the
+controllers in gcs.offboard.controllers; this module re-exports their names.
 """
 
 from __future__ import annotations
@@ -165,8 +169,8 @@ class LoopState:
 class GuidanceLoop:
     """Per-tick decisions for one path-following flight (see the module docstring).
 
-    sequencer: the mission sequencer; controller: setpoint maker (VelocityController,
-    TrajectoryController, or an attitude-rate controller); limits: safety limits every
+    sequencer: the mission sequencer; controller: a gcs.offboard.controllers plug-in
+    (controllers.registry.make_controller builds one by name); limits: safety limits every
     setpoint is held to; config: GuidanceConfig; speed_schedule: planned eta_trav changes as
     (t_s after following began, speed m/s or None = planned, ramp_s), applied like SET_SPEED
     controls (the mission's ``speed_schedule``). ``start`` must be called once, with the

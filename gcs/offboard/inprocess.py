@@ -1,27 +1,32 @@
 """The direct in-process driver: a controller straight on sim_bridge's SimCore, lockstep.
 
-No MAVLink, no runner, no Vehicle protocol: each guidance tick a control law turns the
-velocity command into one sim_bridge setpoint (see CONTROLLERS):
+No MAVLink, no runner, no Vehicle protocol: each guidance tick one of the registered
+controller plug-ins (gcs.offboard.controllers, the same ones the runner's GuidanceLoop
+drives; see CONTROLLERS) turns the velocity command into one setpoint for SimCore:
 
 * "velocity": V as a VelocitySetpoint into the PX4-like velocity cascade (PX4 offboard
   velocity control);
-* "geometric": thesis eq. 3.5 (GeometricVelocityController, with the field's rate of change
-  and the airframe drag as feed-forward, gcs.offboard.field_feedforward) -> a
-  ThrustMomentSetpoint (f, M) straight into the hexa mixer (eq. 3.4): the thesis's Fig. 3.1;
-* "attitude-rate": the same controller's PX4 output (body rates + normalised thrust) as a
+* "trajectory": the trajectory-tracking baseline's PositionSetpoint (position + velocity +
+  acceleration) into the PX4-like position cascade;
+* "geometric": thesis eq. 3.5 (with the field's rate of change and the airframe drag as
+  feed-forward) -> a ThrustMomentSetpoint (f, M) straight into the hexa mixer (eq. 3.4):
+  the thesis's Fig. 3.1;
+* "attitude-rate": the same step's PX4 output (body rates + normalised thrust) as a
   RateSetpoint into the PX4-like rate loop.
 
 One lockstep loop (:func:`run_lockstep`) serves every caller: `gcs sim-run`, the controller
 tests and bench, and the scenarios' geometric flights (gcs.scenario.sim_adapter, which ticks
-the runner's pure GuidanceLoop through it). Timing: the state is read one physics step
-before SimCore's outer-loop tick (100 Hz) and the setpoint is set at once; thrust + moment
+the runner's pure GuidanceLoop, with the geometric plug-in in it, through it). Timing: the
+state is read one physics step before SimCore's outer-loop tick (100 Hz) and the setpoint
+is set at once; thrust + moment
 and rate setpoints act from the next physics step, velocity setpoints at that tick, so the
 output acts on the state it was computed from with the latest velocity estimate.
 
 A mission flight (:func:`fly_mission`): PX4-like takeoff to the altitude of the mission start,
 a position hold over the start point until settled (:class:`Settle`), path following
 (gcs.mission Sequencer fed with the vehicle's ESTIMATE, the mission's speed_schedule
-applied) until the sequencer reports the mission complete, then land / hold / nothing.
+applied) until the controller reports the path done (the sequencer's mission complete; the
+trajectory baseline: its reference at the end), then land / hold / nothing.
 Heading: held at the heading reached after takeoff. Cross-track error is measured against
 TRUTH: at each guidance tick of the path-following phase, the distance from the true
 position to the nearest segment of the path (min over all segments, whatever the

@@ -10,10 +10,11 @@ Two in-process ways to fly a scenario:
   (eq. 3.5) whose thrust and moments go straight into the hexa mixer. The runner's Vehicle
   interface carries velocity, position and rate setpoints but not thrust + moment, so this
   one flies on the direct in-process driver (gcs.offboard.inprocess: its takeoff and hold
-  over the path start, its lockstep loop and geometric control law), ticking the same pure
-  GuidanceLoop as the runner (estimator-reset re-acquisition, guards, finish hover) at
-  100 Hz; the law turns its guarded velocity command (plus the field's rate and the
-  airframe drag as feed-forward) into f, M (:func:`fly_geometric`).
+  over the path start, its lockstep loop), ticking the same pure GuidanceLoop as the runner
+  (estimator-reset re-acquisition, guards, finish hover) at 100 Hz with the registered
+  'geometric' controller plug-in in it: it guards the velocity command, adds the field's
+  rate (kept while the guards change V) and the airframe drag as feed-forward and returns
+  f, M, which go to SimCore as they are (:func:`fly_geometric`).
 """
 
 from __future__ import annotations
