@@ -103,7 +103,7 @@ async def _fly_over_mavlink(vehicle: str, speed_m_s: float) -> Any:
     from airframe.spec import load_vehicle_spec
     from gcs.cli.fly_cmd import SimBridgeChild
     from gcs.mission.model import Mission
-    from gcs.offboard.controllers.attitude_rate import attitude_rate_factory
+    from gcs.offboard.controllers.registry import ControllerOptions, controller_factory
     from gcs.offboard.guidance_loop import GuidanceConfig
     from gcs.offboard.mavsdk_vehicle import MavsdkVehicle, RealClock
     from gcs.offboard.runner import MissionRunner, RunnerConfig
@@ -117,7 +117,9 @@ async def _fly_over_mavlink(vehicle: str, speed_m_s: float) -> Any:
     link = MavsdkVehicle(sim.url, clock=RealClock(speed=k), telemetry_rate_hz=100.0)
     config = RunnerConfig(
         rate_hz=100.0,
-        controller=attitude_rate_factory(load_vehicle_spec(vehicle)),
+        controller=controller_factory(
+            "attitude-rate", ControllerOptions(spec=load_vehicle_spec(vehicle))
+        ),
         offboard_stream_s=1.5 * k,
         offboard_timeout_s=8.0 * k,
         connect_timeout_s=10.0,
