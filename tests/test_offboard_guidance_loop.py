@@ -13,6 +13,10 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+from contract.frames import wrap_pi
+from contract.modes import FlightMode
+from contract.setpoints import PositionSetpoint, VelocitySetpoint
+from contract.telemetry import VehicleSnapshot
 from gcs.mission.model import Hover, Line, Mission
 from gcs.mission.sequencer import Sequencer, SequencerConfig
 from gcs.offboard.guards import CircleFence, SafetyLimits
@@ -27,9 +31,7 @@ from gcs.offboard.guidance_loop import (
     YawPolicy,
     estimate_jumped,
     rate_limited_yaw,
-    wrap_pi,
 )
-from gcs.offboard.vehicle import FlightMode, PositionSetpoint, VehicleSnapshot, VelocitySetpoint
 
 DT = 0.02
 LIMITS = SafetyLimits(max_speed_m_s=2.0, alt_floor_m=0.3, alt_ceiling_m=20.0, margin_m=0.2)
