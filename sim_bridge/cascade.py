@@ -32,13 +32,31 @@ from dataclasses import dataclass
 
 from airframe.param_meta import PARAM_META
 from airframe.params import ParamSet
-from sim_bridge.frames import Quat, Vec, attitude_from_body_z
+from contract.frames import Quat, Vec, attitude_from_body_z
+from sim_bridge.attitude_control import attitude_p_rates
+from sim_bridge.control_math import constrain_xy
 from sim_bridge.mixer import HexaMixer
+from sim_bridge.position_control import (
+    ControlStates,
+    PositionControl,
+    TrajectorySetpoint,
+    failsafe_setpoint,
+)
 
 GRAVITY_M_S2 = 9.80665
 _I_FACTOR_RATE_RAD_S = math.radians(400.0)  # PX4: integrator gain fades out for large errors
+_SAT_EPS = 1e-9  # unallocated torque below this is rounding, not saturation
 HOVER_ESTIMATE_TAU_S = 2.0  # convergence time of the hover-thrust estimator (PX4's converges
 # in a few seconds)
+
+
+# PX4 parameters the cascade reads that param_meta does not list: PX4's firmware defaults
+_EXTRA_DEFAULTS = {
+    "MC_AIRMODE": 0.0,
+    "MC_ROLLRATE_FF": 0.0,
+    "MC_PITCHRATE_FF": 0.0,
+    "MC_YAWRATE_FF": 0.0,
+}
 
 
 def param_value(params: ParamSet, name: str) -> float:
@@ -46,6 +64,8 @@ def param_value(params: ParamSet, name: str) -> float:
     if name in params:
         return float(params.get(name))
     meta = PARAM_META.get(name)
+    if meta is None and name in _EXTRA_DEFAULTS:
+        return _EXTRA_DEFAULTS[name]
     if meta is None:
         raise KeyError(f"parameter {name!r} is neither in the parameter set nor in param_meta")
     return float(meta.default)
@@ -77,6 +97,8 @@ class CascadeGains:
     rate_d: Vec
     rate_int_lim: Vec
     dgyro_cutoff_hz: float
+    rate_ff: Vec = (0.0, 0.0, 0.0)
+    airmode: int = 0
 
     @classmethod
     def from_params(cls, params: ParamSet) -> CascadeGains:
@@ -113,6 +135,8 @@ class CascadeGains:
                     k[2] * p("MC_YAWRATE_D")),
             rate_int_lim=(p("MC_RR_INT_LIM"), p("MC_PR_INT_LIM"), p("MC_YR_INT_LIM")),
             dgyro_cutoff_hz=p("IMU_DGYRO_CUTOFF"),
+            rate_ff=(p("MC_ROLLRATE_FF"), p("MC_PITCHRATE_FF"), p("MC_YAWRATE_FF")),
+            airmode=int(p("MC_AIRMODE")),
         )
 
 
@@ -126,23 +150,9 @@ def _lp_alpha(cutoff_hz: float, dt_s: float) -> float:
 
 def limit_xy_priority(v0x: float, v0y: float, v1x: float, v1y: float,
                       vmax: float) -> tuple[float, float]:
-    """v0 + s * v1 with the largest s in [0, 1] keeping the norm <= vmax; v0 alone is clipped.
-
-    PX4's priority rule for horizontal velocity: the position-error correction v0 comes first,
-    the feed-forward v1 gets what is left.
-    """
-    sx, sy = v0x + v1x, v0y + v1y
-    if sx * sx + sy * sy <= vmax * vmax:
-        return sx, sy
-    n0 = math.hypot(v0x, v0y)
-    if n0 >= vmax:
-        return v0x / n0 * vmax, v0y / n0 * vmax
-    # |v0 + s v1| = vmax, s in [0, 1]: a s^2 + b s + c = 0
-    a = v1x * v1x + v1y * v1y
-    b = 2.0 * (v0x * v1x + v0y * v1y)
-    c = n0 * n0 - vmax * vmax
-    s = (-b + math.sqrt(max(b * b - 4.0 * a * c, 0.0))) / (2.0 * a)
-    return v0x + s * v1x, v0y + s * v1y
+    """PX4's horizontal velocity priority (ControlMath constrainXY): v0 (the position-error
+    correction) first, the feed-forward v1 gets what is left of vmax."""
+    return constrain_xy((v0x, v0y), (v1x, v1y), vmax)
 
 
 class Cascade:
@@ -154,6 +164,8 @@ class Cascade:
         self.mixer = mixer
         self.hover_thrust_model = hover_thrust_model
         self.hover_thrust_estimate = hover_thrust_model
+        self.pc = PositionControl()
+        self.setpoint_valid = True
         self._dgyro_dt = -1.0
         self._dgyro_alpha = 1.0
         self.set_params(params)
@@ -161,11 +173,18 @@ class Cascade:
 
     def set_params(self, params: ParamSet) -> None:
         """Re-read gains and limits (takes effect at the next update)."""
-        self.gains = CascadeGains.from_params(params)
+        self.gains = g = CascadeGains.from_params(params)
         self._dgyro_dt = -1.0
         self._veld_dt = -1.0
         self._veld_alpha = 1.0
-        self._cos_tilt_max = math.cos(self.gains.tilt_max_rad)
+        pc = self.pc
+        pc.set_position_gains(g.pos_p)
+        pc.set_velocity_gains(g.vel_p, g.vel_i, g.vel_d)
+        pc.set_velocity_limits(g.vel_max_xy, g.vel_max_up, g.vel_max_down)
+        pc.set_thrust_limits(g.thr_min, g.thr_max)
+        pc.set_horizontal_thrust_margin(g.thr_xy_margin)
+        pc.set_tilt_limit(g.tilt_max_rad)
+        self.mixer.airmode = g.airmode
 
     @property
     def hover_thrust(self) -> float:
@@ -173,6 +192,27 @@ class Cascade:
         MPC_USE_HTE = 1 (PX4 default), else MPC_THR_HOVER."""
         g = self.gains
         return self.hover_thrust_estimate if g.use_hover_estimate else g.thr_hover_param
+
+    # PositionControl's state, seen as the cascade's (NED; the integral in m/s^2)
+    @property
+    def vel_int(self) -> list[float]:
+        return self.pc.vel_int
+
+    @vel_int.setter
+    def vel_int(self, v: list[float]) -> None:
+        self.pc.vel_int = list(v)
+
+    @property
+    def vel_sp(self) -> Vec:
+        return tuple(self.pc.vel_sp)
+
+    @property
+    def acc_sp(self) -> Vec:
+        return tuple(self.pc.acc_sp)
+
+    @property
+    def thrust_sp(self) -> Vec:
+        return self.pc.thr_sp
 
     def update_hover_estimate(self, dt_s: float, acc_down_m_s2: float, landed: bool) -> None:
         """Hover-thrust estimator (PX4 MPC_USE_HTE): from the vertical thrust setpoint and the
@@ -191,14 +231,16 @@ class Cascade:
         lo, hi = self.gains.thr_min, self.gains.thr_max
         new = lo if new < lo else (hi if new > hi else new)
         if new != old:
-            az = self.acc_sp[2]
+            az = self.pc.acc_sp[2]
+            if not math.isfinite(az):
+                az = 0.0
             az_new = GRAVITY_M_S2 * (old / new * (az / GRAVITY_M_S2 - 1.0) + 1.0)
-            self.vel_int[2] += az_new - az
+            self.pc.vel_int[2] += az_new - az
             self.hover_thrust_estimate = new
 
     def reset(self) -> None:
         """Zero all integrators and filter states."""
-        self.vel_int = [0.0, 0.0, 0.0]
+        self.pc.reset()
         self.rate_int = [0.0, 0.0, 0.0]
         self._vel_prev: Vec | None = None
         self.vel_dot = [0.0, 0.0, 0.0]
@@ -206,13 +248,10 @@ class Cascade:
         self._ang_acc = [0.0, 0.0, 0.0]
         self._sat_pos = [False, False, False]
         self._sat_neg = [False, False, False]
-        self.vel_sp: Vec = (0.0, 0.0, 0.0)
-        self.acc_sp: Vec = (0.0, 0.0, 0.0)
-        self.thrust_sp: Vec = (0.0, 0.0, 0.0)
 
     def reset_velocity_integrators(self) -> None:
         """Zero the velocity integrators (e.g. while landed)."""
-        self.vel_int = [0.0, 0.0, 0.0]
+        self.pc.reset_integral()
 
     # -- outer loops ----------------------------------------------------------------------
     def update_position(
@@ -226,10 +265,14 @@ class Cascade:
         yaw_sp_rad: float,
         landed: bool,
     ) -> tuple[Quat, float]:
-        """Position (or pure velocity when pos_sp is None) control -> (attitude sp, thrust).
+        """PX4 PositionControl on per-axis setpoints -> (attitude sp, collective [0, 1]).
 
-        Frames: NED [m, m/s, m/s^2]; vel_ff is the velocity setpoint itself when pos_sp is
-        None. Returns the attitude setpoint quaternion and the normalised collective [0, 1].
+        Frames: NED [m, m/s, m/s^2]. Any of pos_sp / vel_ff / acc_ff, or any of their
+        components, may be None or NaN ("not controlled" on that axis, PX4's convention);
+        vel_ff is the velocity setpoint itself where no position is set. When PX4 would
+        reject the combination (an axis without any setpoint, x and y of different kinds, a
+        needed state not finite) the failsafe setpoint PX4's position module flies is used
+        instead and `setpoint_valid` is False.
         """
         g = self.gains
         # velocity derivative for the D term (low-passed finite difference)
@@ -245,85 +288,25 @@ class Cascade:
             vd[2] += a * ((vel[2] - prev[2]) / dt_s - vd[2])
         self._vel_prev = vel
 
-        # position P -> velocity setpoint with PX4's priorities and limits
-        if pos_sp is not None:
-            c0 = g.pos_p[0] * (pos_sp[0] - pos[0])
-            c1 = g.pos_p[1] * (pos_sp[1] - pos[1])
-            c2 = g.pos_p[2] * (pos_sp[2] - pos[2])
-        else:
-            c0 = c1 = c2 = 0.0
-        f0, f1, f2 = vel_ff if vel_ff is not None else (0.0, 0.0, 0.0)
-        vx, vy = c0 + f0, c1 + f1
-        if vx * vx + vy * vy > g.vel_max_xy * g.vel_max_xy:
-            vx, vy = limit_xy_priority(c0, c1, f0, f1, g.vel_max_xy)
-        vz = c2 + f2
-        if vz < -g.vel_max_up:
-            vz = -g.vel_max_up
-        elif vz > g.vel_max_down:
-            vz = g.vel_max_down
-        self.vel_sp = (vx, vy, vz)
-
+        pc = self.pc
+        pc.hover_thrust = self.hover_thrust
+        states = ControlStates(list(pos), list(vel), list(self.vel_dot), yaw_sp_rad)
+        pc.set_state(states)
+        if pos_sp is None and vel_ff is None and acc_ff is None:
+            vel_ff = (0.0, 0.0, 0.0)
+        pc.set_input_setpoint(TrajectorySetpoint.of(pos_sp, vel_ff, acc_ff, yaw_sp_rad))
         if landed:
-            self.reset_velocity_integrators()
+            pc.reset_integral()
+        self.setpoint_valid = pc.update(dt_s)
+        if not self.setpoint_valid:
+            fs = failsafe_setpoint(states)
+            fs.yaw = yaw_sp_rad
+            pc.set_input_setpoint(fs)
+            pc.update(dt_s)
+        if landed:
+            pc.reset_integral()
 
-        # velocity PID -> acceleration setpoint
-        e0, e1, e2 = vx - vel[0], vy - vel[1], vz - vel[2]
-        vi = self.vel_int
-        vd = self.vel_dot
-        ax = g.vel_p[0] * e0 + vi[0] - g.vel_d[0] * vd[0]
-        ay = g.vel_p[1] * e1 + vi[1] - g.vel_d[1] * vd[1]
-        az = g.vel_p[2] * e2 + vi[2] - g.vel_d[2] * vd[2]
-        if acc_ff is not None:
-            ax += acc_ff[0]
-            ay += acc_ff[1]
-            az += acc_ff[2]
-        self.acc_sp = (ax, ay, az)
-
-        # acceleration -> thrust vector (normalised, NED), horizontal/vertical decoupled
-        hover = self.hover_thrust
-        bzx, bzy, bzz = -ax, -ay, GRAVITY_M_S2
-        n = math.sqrt(bzx * bzx + bzy * bzy + bzz * bzz)
-        bzx, bzy, bzz = bzx / n, bzy / n, bzz / n
-        if bzz < self._cos_tilt_max:
-            h = math.hypot(bzx, bzy)
-            s = math.sin(g.tilt_max_rad) / h
-            bzx, bzy, bzz = bzx * s, bzy * s, math.cos(g.tilt_max_rad)
-        thrust_ned_z = az * (hover / GRAVITY_M_S2) - hover
-        collective = thrust_ned_z / bzz
-        if collective > -g.thr_min:
-            collective = -g.thr_min
-        tx, ty, tz = bzx * collective, bzy * collective, bzz * collective
-
-        # vertical integrator anti-windup at the thrust limits
-        if (tz >= -g.thr_min and e2 >= 0.0) or (tz <= -g.thr_max and e2 <= 0.0):
-            e2 = 0.0
-        # vertical priority with a horizontal margin
-        txy = math.hypot(tx, ty)
-        thr_max2 = g.thr_max * g.thr_max
-        margin = min(txy, g.thr_xy_margin)
-        tz_min = -math.sqrt(max(thr_max2 - margin * margin, 0.0))
-        if tz < tz_min:
-            tz = tz_min
-        txy_max = math.sqrt(max(thr_max2 - tz * tz, 0.0))
-        if txy > txy_max:
-            tx, ty = tx / txy * txy_max, ty / txy * txy_max
-        # horizontal tracking anti-reset-windup (gain 2 / P)
-        scale = GRAVITY_M_S2 / hover
-        px, py = tx * scale, ty * scale
-        if ax * ax + ay * ay > px * px + py * py:
-            arw = 2.0 / g.vel_p[0] if g.vel_p[0] > 0 else 0.0
-            e0 -= arw * (ax - px)
-            e1 -= arw * (ay - py)
-        if not landed:
-            vi[0] += g.vel_i[0] * e0 * dt_s
-            vi[1] += g.vel_i[1] * e1 * dt_s
-            vi[2] += g.vel_i[2] * e2 * dt_s
-            if vi[2] > GRAVITY_M_S2:
-                vi[2] = GRAVITY_M_S2
-            elif vi[2] < -GRAVITY_M_S2:
-                vi[2] = -GRAVITY_M_S2
-        self.thrust_sp = (tx, ty, tz)
-
+        tx, ty, tz = pc.thr_sp
         tn = math.sqrt(tx * tx + ty * ty + tz * tz)
         if tn > 1e-9:
             body_z = (-tx / tn, -ty / tn, -tz / tn)
@@ -335,61 +318,17 @@ class Cascade:
     def update_attitude(self, q: Quat, q_sp: Quat, yaw_rate_ff_rad_s: float = 0.0) -> Vec:
         """Quaternion attitude P with roll/pitch priority -> body rate setpoint [rad/s].
 
-        As PX4: the reduced attitude turns the body z axis onto the desired one by the
-        shortest rotation; the remaining yaw rotation is applied scaled by MC_YAW_WEIGHT; the
-        error quaternion times the gains (yaw gain divided by the weight) gives the rates,
-        plus the yaw-rate feed-forward about the world z axis, limited to MC_*RATE_MAX.
-        (Quaternion products written out: this runs at 200 Hz in Python.)
+        PX4's law (`attitude_control.attitude_p_rates`): the reduced attitude turns the body z
+        axis onto the desired one by the shortest rotation, the remaining yaw rotation is
+        applied scaled by MC_YAW_WEIGHT, the error quaternion times the gains (yaw gain
+        divided by the weight) gives the rates, plus the yaw-rate feed-forward about the world
+        z axis, limited to MC_*RATE_MAX. (The reference model of `AttitudeControl` is not
+        used here: the cascade's setpoints come from its own position loop.)
         """
         g = self.gains
-        w, x, y, z = q
-        dw, dx, dy, dz = q_sp
-        # body z axes in NED
-        ezx, ezy, ezz = 2.0 * (x * z + w * y), 2.0 * (y * z - w * x), w * w - x * x - y * y + z * z
-        edx = 2.0 * (dx * dz + dw * dy)
-        edy = 2.0 * (dy * dz - dw * dx)
-        edz = dw * dw - dx * dx - dy * dy + dz * dz
-        # shortest rotation e_z -> e_z_d (world frame)
-        cw = 1.0 + ezx * edx + ezy * edy + ezz * edz
-        cx = ezy * edz - ezz * edy
-        cy = ezz * edx - ezx * edz
-        cz = ezx * edy - ezy * edx
-        nrm = math.sqrt(cw * cw + cx * cx + cy * cy + cz * cz)
-        if nrm < 1e-9 or abs(cx / nrm) > 1.0 - 1e-5 or abs(cy / nrm) > 1.0 - 1e-5:
-            rw, rx, ry, rz = dw, dx, dy, dz
-        else:
-            cw, cx, cy, cz = cw / nrm, cx / nrm, cy / nrm, cz / nrm
-            # q_red = c * q
-            rw = cw * w - cx * x - cy * y - cz * z
-            rx = cw * x + cx * w + cy * z - cz * y
-            ry = cw * y - cx * z + cy * w + cz * x
-            rz = cw * z + cx * y - cy * x + cz * w
-        # q_mix = conj(q_red) * q_sp
-        mw = rw * dw + rx * dx + ry * dy + rz * dz
-        mz = rw * dz - rx * dy + ry * dx - rz * dw
-        if mw < 0.0:
-            mw, mz = -mw, -mz
-        mw = 1.0 if mw > 1.0 else mw
-        mz = -1.0 if mz < -1.0 else (1.0 if mz > 1.0 else mz)
-        yw = g.yaw_weight
-        pw = math.cos(yw * math.acos(mw))
-        pz = math.sin(yw * math.asin(mz))
-        # q_d = q_red * (pw, 0, 0, pz)
-        qw = rw * pw - rz * pz
-        qx = rx * pw + ry * pz
-        qy = ry * pw - rx * pz
-        qz = rz * pw + rw * pz
-        # q_e = conj(q) * q_d
-        ew = w * qw + x * qx + y * qy + z * qz
-        ex = w * qx - x * qw - y * qz + z * qy
-        ey = w * qy + x * qz - y * qw - z * qx
-        ez = w * qz - x * qy + y * qx - z * qw
-        sgn = 2.0 if ew >= 0.0 else -2.0
-        kz = g.att_p[2] / yw if yw > 1e-4 else g.att_p[2]
-        r0 = sgn * ex * g.att_p[0]
-        r1 = sgn * ey * g.att_p[1]
-        r2 = sgn * ez * kz
+        r0, r1, r2 = attitude_p_rates(q, q_sp, g.att_p, g.yaw_weight)
         if yaw_rate_ff_rad_s != 0.0:
+            w, x, y, z = q
             # world z axis expressed in the body frame, times the yaw-rate feed-forward
             r0 += 2.0 * (x * z - w * y) * yaw_rate_ff_rad_s
             r1 += 2.0 * (y * z + w * x) * yaw_rate_ff_rad_s
@@ -422,6 +361,10 @@ class Cascade:
         out = (kp[0] * e0 + ri[0] - kd[0] * acc[0],
                kp[1] * e1 + ri[1] - kd[1] * acc[1],
                kp[2] * e2 + ri[2] - kd[2] * acc[2])
+        ff = g.rate_ff
+        if ff[0] != 0.0 or ff[1] != 0.0 or ff[2] != 0.0:
+            out = (out[0] + ff[0] * rate_sp[0], out[1] + ff[1] * rate_sp[1],
+                   out[2] + ff[2] * rate_sp[2])
         if not landed:
             ki, lim = g.rate_i, g.rate_int_lim
             sp_, sn = self._sat_pos, self._sat_neg
@@ -455,16 +398,14 @@ class Cascade:
         self, dt_s: float, rates: Vec, rate_sp: Vec, thrust_norm: float, landed: bool
     ) -> list[float]:
         """Rate loop + mixer: rotor thrusts [N] for a rate setpoint and collective [0, 1]."""
-        tr, tp, ty = self.rate_torque(dt_s, rates, rate_sp, landed)
-        thrusts, rp_s, yaw_s, _ = self.mixer.mix_normalized_tuple(tr, tp, ty, thrust_norm)
-        # directions the mixer could not deliver: no further integration that way
+        torque = self.rate_torque(dt_s, rates, rate_sp, landed)
+        thrusts, (_, dr, dp, dy) = self.mixer.mix_axes(torque[0], torque[1], torque[2],
+                                                       thrust_norm)
+        # PX4: an axis whose demand the allocator could not deliver is saturated in the
+        # direction of the shortfall; no further integration that way
         sp_, sn = self._sat_pos, self._sat_neg
-        if rp_s < 1.0:
-            sp_[0], sn[0], sp_[1], sn[1] = tr > 0.0, tr < 0.0, tp > 0.0, tp < 0.0
-        else:
-            sp_[0] = sn[0] = sp_[1] = sn[1] = False
-        if yaw_s < 1.0:
-            sp_[2], sn[2] = ty > 0.0, ty < 0.0
-        else:
-            sp_[2] = sn[2] = False
+        for i, d in enumerate((dr, dp, dy)):
+            short = torque[i] - d
+            sp_[i] = short > _SAT_EPS
+            sn[i] = short < -_SAT_EPS
         return thrusts

@@ -18,13 +18,12 @@ sqrt(n_nonzero / 2)), yaw is scaled by its largest allocation entry; collective 
 every rotor at full thrust. `torque_scale_nm` gives the physical moment of a unit normalised
 torque, so a rate controller with PX4 gains sees the same loop gain as on PX4.
 
-Desaturation (when a rotor would leave [0, max_thrust_n]), in priority order:
-1. roll and pitch are kept; they are scaled down only if they alone cannot fit (their spread
-   across the rotors exceeds the full thrust range);
-2. the collective is shifted (up or down) as little as possible to fit roll and pitch;
-3. yaw gets what is left: it is scaled down until every rotor is within limits.
-So yaw is given up first, then collective, and roll/pitch last. The result reports how much of
-each was delivered, which the rate controller uses for integrator anti-windup.
+Desaturation is PX4's sequential desaturation (`sim_bridge.allocation`): with MC_AIRMODE 0
+(PX4's default) the collective is only ever reduced, roll then pitch are shifted along their
+own columns to fit, yaw is added with a 15 % yaw margin above full thrust and shifted to fit,
+and the collective is reduced again so yaw keeps authority at full thrust; airmode 1/2 let the
+collective also rise. The result reports what was delivered per axis (from the clipped rotor
+commands), which the rate controller uses for integrator anti-windup.
 
 Pure: floats and numpy at construction, plain float lists in the per-step path.
 """
@@ -38,6 +37,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from airframe.spec import Rotor, VehicleSpec
+from sim_bridge.allocation import sequential_mix
 
 
 @dataclass(frozen=True, slots=True)
@@ -72,9 +72,10 @@ def allocation_matrix(gamma: np.ndarray) -> np.ndarray:
 
 
 class HexaMixer:
-    """Allocation with PX4-style normalisation and roll/pitch-first desaturation."""
+    """Allocation with PX4-style normalisation and PX4's sequential desaturation."""
 
-    def __init__(self, rotors: Sequence[Rotor], km_m: float, max_thrust_n: float):
+    def __init__(self, rotors: Sequence[Rotor], km_m: float, max_thrust_n: float,
+                 airmode: int = 0, disable_thrust_reduction: bool = False):
         if max_thrust_n <= 0:
             raise ValueError(f"max_thrust_n must be > 0, got {max_thrust_n}")
         self.rotors = tuple(rotors)
@@ -102,9 +103,14 @@ class HexaMixer:
         self._col_y = [float(v) / yaw_scale for v in per_u[:, 3]]
         if min(self._col_t) <= 0:
             raise ValueError("every rotor must contribute positive collective thrust")
-        self._uniform_t = max(self._col_t) - min(self._col_t) < 1e-12
-        self._rp_cols = list(zip(self._col_r, self._col_p, strict=True))
-        self._hexa_fast = self.n == 6 and self._uniform_t
+        # normalised effectiveness: (collective, roll, pitch, yaw) delivered by rotor commands
+        cols = np.array([self._col_t, self._col_r, self._col_p, self._col_y]).T
+        self._rows = [list(map(float, r)) for r in np.linalg.pinv(cols)]
+        uniform = max(self._col_t) - min(self._col_t) < 1e-12
+        self._uniform_c = self._col_t[0] if uniform else None
+        self._rpy_cols = list(zip(self._col_r, self._col_p, self._col_y, strict=True))
+        self.airmode = int(airmode)  # PX4 MC_AIRMODE: 0 off, 1 roll/pitch, 2 roll/pitch/yaw
+        self.disable_thrust_reduction = bool(disable_thrust_reduction)
 
     @classmethod
     def from_spec(cls, spec: VehicleSpec) -> HexaMixer:
@@ -122,123 +128,44 @@ class HexaMixer:
         self, roll: float, pitch: float, yaw: float, thrust_norm: float
     ) -> tuple[list[float], float, float, float]:
         """As mix_normalized, as a plain tuple (thrusts_n, rp_scale, yaw_scale, thrust_norm)
-        for the per-step path."""
-        if self._hexa_fast:
-            return self._mix6(roll, pitch, yaw, thrust_norm)
-        rp = [roll * a + pitch * b for a, b in self._rp_cols]
-        col_t = self._col_t
-        if self._uniform_t:
-            # every rotor adds the same collective c: fit rp into [0, 1] by one shift
-            c = col_t[0]
-            lo_v = min(rp)
-            hi_v = max(rp)
-            s = 1.0
-            spread = hi_v - lo_v
-            if spread > 1.0:
-                s = 1.0 / spread
-                rp = [v * s for v in rp]
-                lo_v *= s
-                hi_v *= s
-            lo = -lo_v / c
-            hi = (1.0 - hi_v) / c
-        else:
-            lo, hi = _collective_range(rp, col_t)
-            s = 1.0
-            if lo > hi:
-                s = _max_rp_scale(rp, col_t)
-                rp = [v * s for v in rp]
-                lo, hi = _collective_range(rp, col_t)
-        if hi < lo:
-            hi = lo
-        t = thrust_norm
-        if t < lo:
-            t = lo
-        elif t > hi:
-            t = hi
-        base = [t * c + v for c, v in zip(col_t, rp, strict=False)]
-        k = 1.0
-        tmax = self.max_thrust_n
-        if yaw != 0.0:
-            col_y = self._col_y
-            for a, y in zip(base, col_y, strict=False):
-                d = yaw * y
-                if d > 0.0:
-                    lim = (1.0 - a) / d
-                elif d < 0.0:
-                    lim = a / -d
-                else:
-                    continue
-                if lim < k:
-                    k = lim if lim > 0.0 else 0.0
-            ky = k * yaw
-            out = [(a + ky * y) * tmax for a, y in zip(base, col_y, strict=False)]
-        else:
-            out = [a * tmax for a in base]
-        return [0.0 if u < 0.0 else (tmax if u > tmax else u) for u in out], s, k, t
+        for the per-step path. rp_scale is the smaller delivered fraction of roll and pitch."""
+        thrusts, (t, r, p, y) = self.mix_axes(roll, pitch, yaw, thrust_norm)
+        fr = r / roll if abs(roll) > 1e-9 else 1.0
+        fp = p / pitch if abs(pitch) > 1e-9 else 1.0
+        fy = y / yaw if abs(yaw) > 1e-9 else 1.0
+        rp = min(fr, fp, 1.0)
+        return thrusts, rp, (0.0 if fy < 0.0 else (1.0 if fy > 1.0 else fy)), t
 
-    def _mix6(self, roll: float, pitch: float, yaw: float, t: float
-              ) -> tuple[list[float], float, float, float]:
-        """The same policy unrolled for six rotors with a uniform collective column (the
-        per-step path: about 5x faster than the generic list code in CPython)."""
-        a0, a1, a2, a3, a4, a5 = self._col_r
-        b0, b1, b2, b3, b4, b5 = self._col_p
-        r0 = roll * a0 + pitch * b0
-        r1 = roll * a1 + pitch * b1
-        r2 = roll * a2 + pitch * b2
-        r3 = roll * a3 + pitch * b3
-        r4 = roll * a4 + pitch * b4
-        r5 = roll * a5 + pitch * b5
-        lo_v = min(r0, r1, r2, r3, r4, r5)
-        hi_v = max(r0, r1, r2, r3, r4, r5)
-        s = 1.0
-        if hi_v - lo_v > 1.0:
-            s = 1.0 / (hi_v - lo_v)
-            r0 *= s
-            r1 *= s
-            r2 *= s
-            r3 *= s
-            r4 *= s
-            r5 *= s
-            lo_v *= s
-            hi_v *= s
-        c = self._col_t[0]
-        lo = -lo_v / c
-        hi = (1.0 - hi_v) / c
-        if hi < lo:
-            hi = lo
-        if t < lo:
-            t = lo
-        elif t > hi:
-            t = hi
-        tc = t * c
-        u0, u1, u2, u3, u4, u5 = tc + r0, tc + r1, tc + r2, tc + r3, tc + r4, tc + r5
-        k = 1.0
-        if yaw != 0.0:
-            y0, y1, y2, y3, y4, y5 = self._col_y
-            # room for yaw on each rotor: up to 1 where yaw adds, down to 0 where it takes
-            for u, d in ((u0, yaw * y0), (u1, yaw * y1), (u2, yaw * y2), (u3, yaw * y3),
-                         (u4, yaw * y4), (u5, yaw * y5)):
-                if d > 0.0:
-                    if u + k * d > 1.0:
-                        k = (1.0 - u) / d if u < 1.0 else 0.0
-                elif d < 0.0 and u + k * d < 0.0:
-                    k = u / -d if u > 0.0 else 0.0
-            ky = k * yaw
-            u0 += ky * y0
-            u1 += ky * y1
-            u2 += ky * y2
-            u3 += ky * y3
-            u4 += ky * y4
-            u5 += ky * y5
+    def mix_axes(
+        self, roll: float, pitch: float, yaw: float, thrust_norm: float
+    ) -> tuple[list[float], tuple[float, float, float, float]]:
+        """PX4's sequential desaturation (MC_AIRMODE in `airmode`, thrust reduction unless
+        `disable_thrust_reduction`) -> (rotor thrusts [N], delivered (collective, roll,
+        pitch, yaw) in normalised units, from the clipped rotor commands)."""
         m = self.max_thrust_n
-        return [
-            0.0 if u0 < 0.0 else (m if u0 > 1.0 else u0 * m),
-            0.0 if u1 < 0.0 else (m if u1 > 1.0 else u1 * m),
-            0.0 if u2 < 0.0 else (m if u2 > 1.0 else u2 * m),
-            0.0 if u3 < 0.0 else (m if u3 > 1.0 else u3 * m),
-            0.0 if u4 < 0.0 else (m if u4 > 1.0 else u4 * m),
-            0.0 if u5 < 0.0 else (m if u5 > 1.0 else u5 * m),
-        ], s, k, t
+        if self._uniform_c is not None:
+            # fast path: nothing saturates -> the plain allocation (same result as below)
+            tc = thrust_norm * self._uniform_c
+            u = [tc + (roll * r + pitch * p) + yaw * y for r, p, y in self._rpy_cols]
+            if min(u) >= 0.0 and max(u) <= 1.0:
+                u_rp = [tc + (roll * r + pitch * p) for r, p, _ in self._rpy_cols]
+                if min(u_rp) >= 0.0 and max(u_rp) <= 1.0:
+                    return [a * m for a in u], (thrust_norm, roll, pitch, yaw)
+        base = [thrust_norm * c for c in self._col_t]
+        u, shift = sequential_mix(self._col_t, self._col_r, self._col_p, self._col_y, base,
+                                  roll, pitch, yaw, self.airmode,
+                                  not self.disable_thrust_reduction, clip=False)
+        if min(u) >= 0.0 and max(u) <= 1.0:
+            # within range: delivered = demand + the shift along each axis' column
+            return [a * m for a in u], (thrust_norm + shift[0], roll + shift[1],
+                                        pitch + shift[2], yaw + shift[3])
+        u = [0.0 if a < 0.0 else (1.0 if a > 1.0 else a) for a in u]
+        rt, rr, rp, ry = self._rows
+        delivered = (sum(a * b for a, b in zip(rt, u, strict=True)),
+                     sum(a * b for a, b in zip(rr, u, strict=True)),
+                     sum(a * b for a, b in zip(rp, u, strict=True)),
+                     sum(a * b for a, b in zip(ry, u, strict=True)))
+        return [a * m for a in u], delivered
 
     def mix_physical(
         self, thrust_n: float, mx_nm: float, my_nm: float, mz_nm: float
@@ -252,41 +179,3 @@ class HexaMixer:
         """(f [N], M1, M2, M3 [N m]) produced by rotor thrusts (Gamma @ T)."""
         f, m1, m2, m3 = (self.gamma @ np.asarray(thrusts_n, dtype=float)).tolist()
         return f, m1, m2, m3
-
-
-def _yaw_room(u: float, d: float) -> float:
-    """Largest k >= 0 keeping u + k * d inside [0, 1] (inf when d = 0)."""
-    if d > 0.0:
-        r = (1.0 - u) / d
-    elif d < 0.0:
-        r = u / -d
-    else:
-        return math.inf
-    return r if r > 0.0 else 0.0
-
-
-def _collective_range(rp: list[float], col_t: list[float]) -> tuple[float, float]:
-    """Collective interval keeping t * col_t + rp inside [0, 1] for every rotor."""
-    lo = -math.inf
-    hi = math.inf
-    for v, c in zip(rp, col_t, strict=True):
-        a = -v / c
-        b = (1.0 - v) / c
-        if a > lo:
-            lo = a
-        if b < hi:
-            hi = b
-    return lo, hi
-
-
-def _max_rp_scale(rp: list[float], col_t: list[float]) -> float:
-    """Largest s in [0, 1] for which some collective fits s * rp (bisection)."""
-    good, bad = 0.0, 1.0
-    for _ in range(40):
-        mid = 0.5 * (good + bad)
-        lo, hi = _collective_range([v * mid for v in rp], col_t)
-        if lo <= hi:
-            good = mid
-        else:
-            bad = mid
-    return good
