@@ -95,15 +95,21 @@ def _range_tol(bound: float) -> float:
 
 
 def check_value(
-    name: str, value: object, param_type: ParamType | None = None, meta: ParamMeta | None = None
+    name: str, value: object, param_type: ParamType | None = None, meta: ParamMeta | None = None,
+    *, check_range: bool = True,
 ) -> tuple[float | int, ParamType]:
     """Validate one value; returns (normalised value, type) or raises ParamError.
 
     `param_type` is the type the caller claims (file column, vehicle report); it must match the
     metadata's type when both are known. INT32 values must be integral and fit in 32 bits; REAL32
-    values must be finite; known ranges and enum codes are enforced.
+    values must be finite; known ranges and enum codes are enforced unless `check_range` is
+    False (then any finite value of the right type is accepted).
     """
     meta = meta if meta is not None else PARAM_META.get(name)
+    if not check_range:
+        if param_type is None and meta is not None:
+            param_type = meta.type
+        meta = None
     if meta is not None and param_type is not None and param_type is not meta.type:
         raise ParamError(
             f"{name}: type {param_type.name} ({int(param_type)}) but PX4 defines it as "
@@ -168,8 +174,9 @@ class ParamSet:
     Order is insertion order (file order), which is also the index order served over the
     MAVLink parameter protocol. With `allow_unknown=False` (the default) every name must be in
     airframe.param_meta; with `allow_unknown=True` an unknown name needs an explicit type.
-    `validate=False` records what a vehicle reports as it is (its type, its value, even outside
-    PX4's documented range) so a diff can show the discrepancy; it implies `allow_unknown`.
+    `validate=False` records what a vehicle reports as it is (its type, any finite value, even
+    outside PX4's documented range) so a diff can show the discrepancy, and lets tests use the
+    values PX4's own unit tests use; it implies `allow_unknown`.
     """
 
     def __init__(
@@ -281,7 +288,7 @@ class ParamSet:
                 raise ParamError(f"unknown parameter {name!r} (not in airframe.param_meta)")
             if ptype is None:
                 ptype = self._types.get(name)
-        norm, ptype = check_value(name, value, ptype, meta)
+        norm, ptype = check_value(name, value, ptype, meta, check_range=self.validate)
         if name in self._types and self._types[name] is not ptype:
             raise ParamError(
                 f"{name}: already {self._types[name].name}, cannot become {ptype.name}"
