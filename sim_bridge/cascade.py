@@ -1,28 +1,32 @@
-"""PX4-like multicopter inner loops: position -> velocity -> thrust vector -> attitude -> rates.
+"""PX4-like multicopter loops: position -> velocity -> thrust vector -> attitude -> rates.
 
-Structure and anti-windup follow PX4's PositionControl, AttitudeControl and RateControl
-libraries (re-derived here, not copied); every gain and limit is a PX4 parameter read from a
-ParamSet (`CascadeGains.from_params`):
+The loops are PX4's PositionControl, AttitudeControl and RateControl libraries (re-derived
+from their behaviour, not copied; PX4's own unit tests run against them in
+tests/px4_conformance); every gain and limit is a PX4 parameter read from a ParamSet
+(`CascadeGains.from_params`):
 
-- position P (MPC_XY_P, MPC_Z_P) -> velocity setpoint, horizontal speed limited to
-  MPC_XY_VEL_MAX giving the position correction priority over the feed-forward, vertical to
-  MPC_Z_VEL_MAX_UP / MPC_Z_VEL_MAX_DN;
-- velocity PID in acceleration units (MPC_*_VEL_{P,I,D}_ACC), D on the low-passed velocity
-  derivative (MPC_VELD_LP), plus acceleration feed-forward;
-- acceleration -> thrust vector with the hover thrust (estimated online, MPC_USE_HTE),
-  horizontal/vertical decoupled, tilt limited to MPC_TILTMAX_AIR, collective within
-  [MPC_THR_MIN, MPC_THR_MAX] with vertical priority and a horizontal margin MPC_THR_XY_MARG;
-  vertical integrator frozen at a thrust limit, horizontal tracking anti-reset-windup;
-- thrust vector + yaw -> attitude setpoint; quaternion attitude P (MC_ROLL_P, MC_PITCH_P,
-  MC_YAW_P) with roll/pitch priority by the yaw weight MC_YAW_WEIGHT, rate limits MC_*RATE_MAX;
-- body-rate PID (MC_*RATE_{P,I,D,K}), D on the low-passed angular acceleration
-  (IMU_DGYRO_CUTOFF), integrator limits MC_*_INT_LIM, integrator gain reduced for large errors,
-  frozen in the direction the mixer saturated, and not integrating while landed;
-- normalised torque + collective -> HexaMixer.
+- `update_position` runs `position_control.PositionControl` on per-axis setpoints (None/NaN
+  = not controlled on that axis): position P (MPC_XY_P, MPC_Z_P) -> velocity setpoint with
+  the position correction's priority within MPC_XY_VEL_MAX and MPC_Z_VEL_MAX_UP/_DN; velocity
+  PID in acceleration units (MPC_*_VEL_{P,I,D}_ACC, D on the MPC_VELD_LP low-passed velocity
+  derivative) plus acceleration feed-forward; acceleration -> thrust with the hover thrust
+  (estimated online, MPC_USE_HTE), horizontal/vertical decoupled, tilt within
+  MPC_TILTMAX_AIR, collective in [MPC_THR_MIN, MPC_THR_MAX] with vertical priority and the
+  horizontal margin MPC_THR_XY_MARG, PX4's anti-windup. A combination PX4 rejects (an axis
+  without setpoint, x/y of different kinds, a needed state not finite) sets
+  `setpoint_valid = False` and flies PX4's failsafe setpoint instead;
+- thrust vector + yaw -> attitude setpoint (PX4's construction); quaternion attitude P
+  (MC_ROLL_P, MC_PITCH_P, MC_YAW_P) with roll/pitch priority by MC_YAW_WEIGHT, rate limits
+  MC_*RATE_MAX;
+- body-rate PID with feed-forward (MC_*RATE_{P,I,D,K,FF}), D on the low-passed angular
+  acceleration (IMU_DGYRO_CUTOFF), integrator limits MC_*_INT_LIM, integrator gain reduced for
+  large errors, frozen in the direction the allocator could not deliver, and not integrating
+  while landed;
+- normalised torque + collective -> HexaMixer (PX4's sequential desaturation, MC_AIRMODE).
 
 Rates: the caller runs `update_position` at the outer rate (SimCore: 100 Hz), `update_attitude`
-at the attitude rate (200 Hz) and `update_rates` every physics step (400 Hz). Everything is
-plain float arithmetic on tuples. Pure: no I/O, no simulator imports.
+at the attitude rate (200 Hz) and `update_rates` every physics step (400 Hz). Pure: no I/O, no
+simulator imports.
 """
 
 from __future__ import annotations

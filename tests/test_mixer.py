@@ -130,3 +130,17 @@ def test_bad_geometry_is_rejected():
         HexaMixer(spec.rotors, spec.km_m, 0.0)
     with pytest.raises(ValueError, match="independent"):
         HexaMixer(spec.rotors[:2], spec.km_m, 10.0)
+
+
+def test_px4_desaturation_keeps_yaw_margin_and_needs_airmode_for_zero_thrust_authority(mixer):
+    # full collective and a large yaw: PX4 reduces the collective to leave yaw some authority
+    res = mixer.mix_normalized(0.0, 0.0, 1.0, 1.0)
+    assert res.yaw_scale > 0.0 and res.thrust_norm < 1.0
+    # airmode off (PX4 default): no roll at zero collective; airmode 1 raises the collective
+    assert mixer.mix_normalized(0.2, 0.0, 0.0, 0.0).rp_scale == pytest.approx(0.0, abs=1e-9)
+    mixer.airmode = 1
+    try:
+        res = mixer.mix_normalized(0.2, 0.0, 0.0, 0.0)
+        assert res.rp_scale == pytest.approx(1.0) and res.thrust_norm > 0.0
+    finally:
+        mixer.airmode = 0

@@ -185,3 +185,22 @@ def test_hover_estimate_converges_and_keeps_thrust_continuous():
                                      False)
         assert -c.thrust_sp[2] == pytest.approx(before, rel=1e-6)
     assert c.hover_thrust == pytest.approx(true_hover, rel=1e-3)
+
+
+def test_per_axis_setpoints_follow_px4_and_invalid_ones_fly_the_failsafe():
+    c = make()
+    # velocity in x/y with an altitude: valid, the altitude is held by position control
+    c.update_position(0.01, (0, 0, -2), (0, 0, 0), (None, None, -3.0), (0.5, 0.0, None),
+                      None, 0.0, False)
+    assert c.setpoint_valid
+    assert c.vel_sp[0] == pytest.approx(0.5) and c.vel_sp[2] < 0.0  # climbing to -3 m
+    # nothing on z: PX4 rejects it and flies its failsafe (stop, hold vertical speed)
+    c.update_position(0.01, (0, 0, -2), (0, 0, 0), (1.0, 1.0, None), None, None, 0.0, False)
+    assert not c.setpoint_valid
+    assert c.vel_sp == pytest.approx((0.0, 0.0, 0.0))
+    # acceleration only: the thrust follows the demanded acceleration
+    c.reset()
+    c.update_position(0.01, (0, 0, -2), (0, 0, 0), None, None, (1.0, 0.0, 0.0), 0.0, False)
+    assert c.setpoint_valid
+    tx, _, tz = c.thrust_sp
+    assert tx == pytest.approx(-tz * 1.0 / 9.80665, rel=1e-6)
