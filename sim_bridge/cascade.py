@@ -41,7 +41,6 @@ from sim_bridge.attitude_control import attitude_p_rates
 from sim_bridge.control_math import constrain_xy
 from sim_bridge.mixer import HexaMixer
 from sim_bridge.position_control import (
-    ControlStates,
     PositionControl,
     TrajectorySetpoint,
     failsafe_setpoint,
@@ -294,8 +293,9 @@ class Cascade:
 
         pc = self.pc
         pc.hover_thrust = self.hover_thrust
-        states = ControlStates(list(pos), list(vel), list(self.vel_dot), yaw_sp_rad)
-        pc.set_state(states)
+        states = pc.states  # updated in place (read only by PositionControl)
+        states.position, states.velocity, states.acceleration = pos, vel, self.vel_dot
+        states.yaw = yaw_sp_rad
         if pos_sp is None and vel_ff is None and acc_ff is None:
             vel_ff = (0.0, 0.0, 0.0)
         pc.set_input_setpoint(TrajectorySetpoint.of(pos_sp, vel_ff, acc_ff, yaw_sp_rad))
@@ -402,14 +402,13 @@ class Cascade:
         self, dt_s: float, rates: Vec, rate_sp: Vec, thrust_norm: float, landed: bool
     ) -> list[float]:
         """Rate loop + mixer: rotor thrusts [N] for a rate setpoint and collective [0, 1]."""
-        torque = self.rate_torque(dt_s, rates, rate_sp, landed)
-        thrusts, (_, dr, dp, dy) = self.mixer.mix_axes(torque[0], torque[1], torque[2],
-                                                       thrust_norm)
+        tr, tp, ty = self.rate_torque(dt_s, rates, rate_sp, landed)
+        thrusts, (_, dr, dp, dy) = self.mixer.mix_axes(tr, tp, ty, thrust_norm)
         # PX4: an axis whose demand the allocator could not deliver is saturated in the
         # direction of the shortfall; no further integration that way
         sp_, sn = self._sat_pos, self._sat_neg
-        for i, d in enumerate((dr, dp, dy)):
-            short = torque[i] - d
-            sp_[i] = short > _SAT_EPS
-            sn[i] = short < -_SAT_EPS
+        s0, s1, s2 = tr - dr, tp - dp, ty - dy
+        sp_[0], sn[0] = s0 > _SAT_EPS, s0 < -_SAT_EPS
+        sp_[1], sn[1] = s1 > _SAT_EPS, s1 < -_SAT_EPS
+        sp_[2], sn[2] = s2 > _SAT_EPS, s2 < -_SAT_EPS
         return thrusts

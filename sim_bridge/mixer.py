@@ -108,7 +108,7 @@ class HexaMixer:
         self._rows = [list(map(float, r)) for r in np.linalg.pinv(cols)]
         uniform = max(self._col_t) - min(self._col_t) < 1e-12
         self._uniform_c = self._col_t[0] if uniform else None
-        self._rpy_cols = list(zip(self._col_r, self._col_p, self._col_y, strict=True))
+        self._rp_cols = list(zip(self._col_r, self._col_p, strict=True))
         self.airmode = int(airmode)  # PX4 MC_AIRMODE: 0 off, 1 roll/pitch, 2 roll/pitch/yaw
         self.disable_thrust_reduction = bool(disable_thrust_reduction)
 
@@ -146,10 +146,10 @@ class HexaMixer:
         if self._uniform_c is not None:
             # fast path: nothing saturates -> the plain allocation (same result as below)
             tc = thrust_norm * self._uniform_c
-            u = [tc + (roll * r + pitch * p) + yaw * y for r, p, y in self._rpy_cols]
-            if min(u) >= 0.0 and max(u) <= 1.0:
-                u_rp = [tc + (roll * r + pitch * p) for r, p, _ in self._rpy_cols]
-                if min(u_rp) >= 0.0 and max(u_rp) <= 1.0:
+            u_rp = [tc + (roll * r + pitch * p) for r, p in self._rp_cols]
+            if min(u_rp) >= 0.0 and max(u_rp) <= 1.0:
+                u = [a + yaw * y for a, y in zip(u_rp, self._col_y, strict=False)]
+                if min(u) >= 0.0 and max(u) <= 1.0:
                     return [a * m for a in u], (thrust_norm, roll, pitch, yaw)
         base = [thrust_norm * c for c in self._col_t]
         u, shift = sequential_mix(self._col_t, self._col_r, self._col_p, self._col_y, base,

@@ -28,16 +28,20 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-from sim_bridge.control_math import (
-    add_if_not_nan,
-    constrain_xy,
-    is_finite,
-    limit_tilt,
-    thrust_to_attitude,
-)
+from sim_bridge.control_math import constrain_xy, limit_tilt, thrust_to_attitude
 
 GRAVITY_M_S2 = 9.80665
 NAN = float("nan")
+is_finite = math.isfinite  # setpoint components are floats here (None becomes NaN in `of`)
+
+
+def add_if_not_nan(a: float, b: float) -> float:
+    """a + b with a NaN summand counting as absent (ControlMath addIfNotNan)."""
+    if not is_finite(b):
+        return a
+    if not is_finite(a):
+        return b
+    return a + b
 Vec = tuple[float, float, float]
 Quat = tuple[float, float, float, float]
 
