@@ -44,9 +44,10 @@ from sim_bridge.allocation import sequential_mix
 class MixResult:
     """Rotor thrusts [N] in PX4 motor order and what the desaturation kept.
 
-    rp_scale: fraction of the roll/pitch demand delivered (1 = all); yaw_scale: fraction of the
-    yaw demand delivered; thrust_norm: collective actually used (normalised, may differ from
-    the demand when shifted to fit roll/pitch).
+    rp_scale: the smaller of the delivered fractions of the roll and the pitch demand (1 =
+    all; PX4 desaturates roll and pitch separately, so the two may differ); yaw_scale:
+    fraction of the yaw demand delivered; thrust_norm: collective actually used (normalised,
+    reduced from the demand when PX4's desaturation lowers it).
     """
 
     thrusts_n: list[float]
