@@ -134,7 +134,8 @@ class HexaMixer:
         fr = r / roll if abs(roll) > 1e-9 else 1.0
         fp = p / pitch if abs(pitch) > 1e-9 else 1.0
         fy = y / yaw if abs(yaw) > 1e-9 else 1.0
-        rp = min(fr, fp, 1.0)
+        # fractions in [0, 1]: a fully desaturated axis may come back as -1e-15 from rounding
+        rp = max(0.0, min(fr, fp, 1.0))
         return thrusts, rp, (0.0 if fy < 0.0 else (1.0 if fy > 1.0 else fy)), t
 
     def mix_axes(

@@ -78,23 +78,26 @@ def test_normalisation_matches_px4_rules(mixer):
     assert sp == sr
 
 
-def test_saturated_demands_stay_within_limits_and_keep_attitude_authority(mixer):
+def test_saturated_demands_stay_within_limits_and_never_exceed_the_demand(mixer):
+    # PX4's sequential desaturation (ControlAllocationSequentialDesaturation) scales roll,
+    # then pitch, then yaw on its own and clips last, so roll and pitch no longer share one
+    # scale factor and the final clip may trade a little roll for pitch
+    # (tests/px4_conformance pins PX4's own cases). What holds for any demand: every rotor
+    # within [0, max], the roll-pitch torque never larger than demanded, and yaw (mixed last,
+    # with its own margin) delivered in its direction and never more than demanded.
     rng = random.Random(7)
     tmax = mixer.max_thrust_n
+    sr, sp, sy = mixer.torque_scale_nm
     for _ in range(3000):
         roll, pitch, yaw = (rng.uniform(-2, 2) for _ in range(3))
         thrust = rng.uniform(-0.2, 1.3)
         res = mixer.mix_normalized(roll, pitch, yaw, thrust)
         t = np.array(res.thrusts_n)
         assert np.all(t >= 0.0) and np.all(t <= tmax + 1e-9)
-        f, mx, my, mz = mixer.wrench(t)
-        sr, sp, sy = mixer.torque_scale_nm
-        # roll/pitch delivered in the demanded direction, scaled by rp_scale only
-        assert mx == pytest.approx(res.rp_scale * roll * sr, abs=1e-7)
-        assert my == pytest.approx(res.rp_scale * pitch * sp, abs=1e-7)
-        # yaw delivered in its direction, never more than demanded
-        assert mz == pytest.approx(res.yaw_scale * yaw * sy, abs=1e-7)
-        assert 0.0 <= res.yaw_scale <= 1.0 and 0.0 < res.rp_scale <= 1.0
+        _, mx, my, mz = mixer.wrench(t)
+        assert math.hypot(mx / sr, my / sp) <= math.hypot(roll, pitch) + 1e-7
+        assert mz * yaw >= -1e-9 and abs(mz) <= abs(yaw * sy) + 1e-7
+        assert 0.0 <= res.yaw_scale <= 1.0 and 0.0 <= res.rp_scale <= 1.0
 
 
 def test_priority_gives_up_yaw_first_then_collective_then_roll_pitch(mixer):
