@@ -8,15 +8,14 @@ files drive the simulator (sim_bridge) and a real PX4 (gcs params upload).
 from __future__ import annotations
 
 import math
-import os
 import re
 import struct
-import tempfile
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from airframe.param_meta import PARAM_META, ParamMeta, ParamType
+from common.atomic_write import atomic_write_text
 
 __all__ = [
     "ParamDiff",
@@ -434,17 +433,7 @@ def save_param_file(
         )
     data = "\n".join(lines) + "\n"
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            fh.write(data)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
+    return atomic_write_text(path, data)
 
 
 def available_param_vehicles() -> list[str]:

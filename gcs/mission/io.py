@@ -3,20 +3,19 @@
 ``load_mission`` / ``mission_from_dict`` raise :class:`MissionError` whose ``problems`` list
 every problem found (per-field errors from the pydantic models, then the whole-mission
 checks: gaps, speed limits, geofence), each with a location such as ``segments[3].radius``.
-``save_mission`` writes atomically (temporary file in the same directory + ``os.replace``).
+``save_mission`` writes atomically (:mod:`common.atomic_write`).
 """
 
 from __future__ import annotations
 
-import contextlib
 import json
 import os
-import tempfile
 from pathlib import Path
 from typing import Any
 
 from pydantic import TypeAdapter, ValidationError
 
+from common.atomic_write import atomic_write_text
 from gcs.mission.model import (
     OBSTACLE_TYPES,
     SCHEMA_ID,
@@ -215,20 +214,8 @@ def mission_to_dict(mission: Mission) -> dict[str, Any]:
 
 def save_mission(path: str | os.PathLike[str], mission: Mission) -> None:
     """Write a mission file atomically (a reader never sees a half-written file)."""
-    target = Path(path)
     text = json.dumps(mission_to_dict(mission), indent=2, allow_nan=False) + "\n"
-    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp",
-                               dir=str(target.parent) or ".")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            fh.write(text)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, target)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
-        raise
+    atomic_write_text(path, text)
 
 
 def mission_summary(mission: Mission) -> dict[str, Any]:

@@ -2,9 +2,9 @@
 
 A mission id is a short slug (`[a-z0-9][a-z0-9_-]{0,63}`) and names the file `<id>.json`;
 ids are checked before any path is built, so a request cannot reach outside the directory.
-Writes go to a temporary file in the same directory, are flushed to disk, then renamed over
-the old file (POSIX rename is atomic), so a crash leaves either the old or the new mission,
-never half of one. The store does not validate missions: callers validate through
+Writes go through `common.atomic_write` (temporary file in the same directory, fsync, rename
+over the old file, fsync of the directory), so a crash leaves either the old or the new
+mission, never half of one. The store does not validate missions: callers validate through
 `gcs.mission` first and hand the canonical dict over.
 """
 
@@ -12,12 +12,12 @@ from __future__ import annotations
 
 import contextlib
 import json
-import os
 import re
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
+
+from common.atomic_write import atomic_write_text, fsync_directory
 
 MISSION_ID_RE = re.compile(r"^[a-z0-9][a-z0-9_-]{0,63}$")
 
@@ -98,19 +98,7 @@ class MissionStore:
         """Write `data` as `<id>.json` atomically (temp file, fsync, rename, fsync dir)."""
         path = self._path(mission_id)
         self.directory.mkdir(parents=True, exist_ok=True)
-        text = json.dumps(data, indent=2, allow_nan=False) + "\n"
-        fd, tmp_name = tempfile.mkstemp(dir=self.directory, prefix=f".{mission_id}.", suffix=".tmp")
-        try:
-            with os.fdopen(fd, "w", encoding="utf-8") as f:
-                f.write(text)
-                f.flush()
-                os.fsync(f.fileno())
-            os.replace(tmp_name, path)
-        except BaseException:
-            with contextlib.suppress(FileNotFoundError):
-                os.unlink(tmp_name)
-            raise
-        _fsync_dir(self.directory)
+        atomic_write_text(path, json.dumps(data, indent=2, allow_nan=False) + "\n")
         return StoredMission(mission_id, data, path.stat().st_mtime)
 
     def delete(self, mission_id: str) -> None:
@@ -120,7 +108,7 @@ class MissionStore:
             path.unlink()
         except FileNotFoundError:
             raise MissionNotFound(mission_id) from None
-        _fsync_dir(self.directory)
+        fsync_directory(self.directory)
 
     def unused_id(self, base: str) -> str:
         """`base` if free, else `base-2`, `base-3`, ... (base is slugified first)."""
@@ -130,16 +118,3 @@ class MissionStore:
             candidate, n = f"{base}-{n}", n + 1
         return candidate
 
-
-def _fsync_dir(directory: Path) -> None:
-    """Make a rename or unlink in `directory` durable (no-op where unsupported)."""
-    try:
-        fd = os.open(directory, os.O_RDONLY)
-    except OSError:
-        return
-    try:
-        os.fsync(fd)
-    except OSError:
-        pass
-    finally:
-        os.close(fd)
