@@ -8,7 +8,7 @@ import math
 from pathlib import Path
 
 import pytest
-from pydantic import ValidationError
+from pydantic import TypeAdapter, ValidationError
 
 from gcs.mission import (
     Mission,
@@ -20,6 +20,7 @@ from gcs.mission import (
     save_mission,
 )
 from gcs.mission.io import mission_from_json
+from gcs.mission.validation import CheckedMission
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 
@@ -246,9 +247,11 @@ def test_json_syntax_errors_have_a_location(tmp_path):
 
 
 def test_pydantic_model_validation_rejects_gaps_for_api_use():
+    # The model only describes; the pydantic type that also runs the whole-mission checks
+    # is validation's CheckedMission.
     data = with_segment(1, center=[0.0, 0.5, -1.2])
     with pytest.raises(ValidationError) as info:
-        Mission.model_validate(data)
+        TypeAdapter(CheckedMission).validate_python(data)
     assert "segments[1].start_bearing_deg" in str(info.value)
     schema = Mission.model_json_schema()
     assert "schema" in schema["properties"] and "segments" in schema["required"]

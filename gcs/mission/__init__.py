@@ -50,6 +50,7 @@ from gcs.mission.sequencer import (
 )
 from gcs.mission.validation import (
     DEFAULT_LIMITS,
+    CheckedMission,
     MissionError,
     Problem,
     ValidationLimits,
@@ -57,12 +58,12 @@ from gcs.mission.validation import (
 )
 
 __all__ = [
-    "DEFAULT_LIMITS", "SCHEMA_ID", "BoxObstacle", "Circle", "CircleGeometry", "Closest",
-    "ClosestBatch", "CompiledPath", "CylinderObstacle", "Defaults", "FieldSample", "Geofence",
-    "GuidanceOutput", "Home", "Hover", "HoverGeometry", "KinematicResult", "Line",
+    "DEFAULT_LIMITS", "SCHEMA_ID", "BoxObstacle", "CheckedMission", "Circle", "CircleGeometry",
+    "Closest", "ClosestBatch", "CompiledPath", "CylinderObstacle", "Defaults", "FieldSample",
+    "Geofence", "GuidanceOutput", "Home", "Hover", "HoverGeometry", "KinematicResult", "Line",
     "LineGeometry", "Mission", "MissionError", "Problem", "SegmentGeometry", "Sequencer",
     "SequencerConfig", "SequencerEvent", "SpeedChange", "SpeedScheduler", "ValidationLimits",
-    "VelocityField", "check_mission", "compile_path", "compile_segment", "field_at",
-    "field_batch", "field_rate", "fly_kinematic", "load_mission", "mission_from_dict",
-    "mission_from_json", "mission_to_dict", "save_mission",
+    "VelocityField", "check_mission", "compile_path", "compile_segment", "field_at", "field_batch",
+    "field_rate", "fly_kinematic", "load_mission", "mission_from_dict", "mission_from_json",
+    "mission_to_dict", "save_mission",
 ]

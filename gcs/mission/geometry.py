@@ -30,12 +30,10 @@ from abc import ABC, abstractmethod
 from collections.abc import Sequence
 from dataclasses import dataclass
 from math import atan2, cos, sin, sqrt
-from typing import TYPE_CHECKING
 
 import numpy as np
 
-if TYPE_CHECKING:
-    from gcs.mission.model import Circle, Defaults, Hover, Line, Mission, Segment
+from gcs.mission.model import Circle, Defaults, Hover, Line, Mission, Segment
 
 TWO_PI = 2.0 * math.pi
 Vec3T = tuple[float, float, float]

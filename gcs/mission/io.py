@@ -16,11 +16,11 @@ from typing import Any
 from pydantic import TypeAdapter, ValidationError
 
 from common.atomic_write import atomic_write_text
+from gcs.mission.geometry import compile_path
 from gcs.mission.model import (
     OBSTACLE_TYPES,
     SCHEMA_ID,
     SEGMENT_TYPES,
-    SKIP_MISSION_CHECKS,
     Defaults,
     Geofence,
     Mission,
@@ -169,7 +169,7 @@ def mission_from_dict(data: Any, limits: ValidationLimits | None = None) -> Miss
     if "schema" not in data:
         problems.append(Problem("schema", f"required field is missing (expected {SCHEMA_ID!r})"))
     try:
-        mission = Mission.model_validate(data, context={SKIP_MISSION_CHECKS: True})
+        mission = Mission.model_validate(data)
     except ValidationError as exc:
         problems += problems_from_validation_error(exc)
         problems += _partial_checks(data, limits)
@@ -221,8 +221,6 @@ def save_mission(path: str | os.PathLike[str], mission: Mission) -> None:
 def mission_summary(mission: Mission) -> dict[str, Any]:
     """Headline figures of a valid mission: name, segment count and kinds, path length [m],
     nominal time (length / speed + hovers, no ramps) [s], obstacles, finish."""
-    from gcs.mission.geometry import compile_path
-
     path = compile_path(mission)
     return {
         "name": mission.name,

@@ -23,17 +23,19 @@ Each segment may override ``speed`` (eta_trav), ``convergence_speed`` (eta_conv)
 Obstacles are for simulation only: a ``cylinder`` stands on the ground at ``center`` [n, e]
 up to ``height`` metres (down = -height); a ``box`` spans ``min`` .. ``max`` [n, e, d].
 
-The models are plain pydantic v2 models: ``Mission.model_json_schema()`` gives the JSON
-schema and validating a bad body gives pydantic errors with locations (FastAPI turns them
-into 422 responses). Whole-mission checks (gaps between segments, speed limits, geofence)
-run in a model validator with the default limits of :mod:`gcs.mission.validation`;
-:func:`gcs.mission.io.mission_from_dict` reports every problem with its location instead.
+The models only describe: plain pydantic v2 models with per-field checks.
+``Mission.model_json_schema()`` gives the JSON schema and validating a bad body gives pydantic
+errors with locations. The whole-mission checks (gaps between segments, speed limits,
+geofence) need the geometry and live in one place, :mod:`gcs.mission.validation`:
+:func:`gcs.mission.io.mission_from_dict` runs both and reports every problem with its
+location, and ``gcs.mission.validation.CheckedMission`` is the pydantic type that runs both
+(for a request body or a TypeAdapter). This module imports nothing else of ``gcs.mission``.
 """
 
 from __future__ import annotations
 
 import math
-from typing import Annotated, Any, Literal
+from typing import Annotated, Literal
 
 from pydantic import (
     AfterValidator,
@@ -47,8 +49,9 @@ from pydantic import (
 
 SCHEMA_ID = "streamline.mission/1"
 
-# Skips the whole-mission checks in Mission's model validator (io.mission_from_dict runs
-# them itself so it can report each problem with its own location and custom limits).
+# TRANSITIONAL: validation context key that once skipped the whole-mission checks in a model
+# validator. Mission.model_validate never runs them now, so the key has no effect; it stays
+# only while tests elsewhere still pass it (remove with them).
 SKIP_MISSION_CHECKS = "skip_mission_checks"
 
 
@@ -335,15 +338,3 @@ class Mission(_Strict):
         if times != sorted(times):
             raise ValueError(f"entries must be in time order (t_s = {times})")
         return schedule
-
-    @model_validator(mode="after")
-    def _mission_checks(self, info: ValidationInfo) -> Mission:
-        context: dict[str, Any] = info.context or {}
-        if context.get(SKIP_MISSION_CHECKS):
-            return self
-        from gcs.mission.validation import DEFAULT_LIMITS, check_mission
-
-        problems = check_mission(self, context.get("limits", DEFAULT_LIMITS))
-        if problems:
-            raise ValueError("; ".join(str(p) for p in problems))
-        return self

@@ -9,10 +9,8 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from typing import TYPE_CHECKING
 
-if TYPE_CHECKING:
-    from gcs.mission.model import BoxObstacle, CylinderObstacle
+from gcs.mission.model import BoxObstacle, CylinderObstacle
 
 
 def clearance_m(obstacle: CylinderObstacle | BoxObstacle, x: Sequence[float]) -> float:

@@ -62,7 +62,6 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from math import atan
-from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -77,9 +76,7 @@ from gcs.mission.geometry import (
     wrap_pi,
     xyz,
 )
-
-if TYPE_CHECKING:
-    from gcs.mission.model import Mission, SpeedChange
+from gcs.mission.model import Mission, SpeedChange
 
 TWO_OVER_PI = 2.0 / math.pi
 

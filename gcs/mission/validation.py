@@ -4,7 +4,10 @@ Locations are paths into the mission file, e.g. ``segments[3].radius``; messages
 is wrong and, for numbers, by how much (``segments[1].start: 0.35 m away from the end of
 segments[0] ...``). Per-field checks (finite numbers, radius > 0, durations >= 0, zero-length
 lines) live in :mod:`gcs.mission.model`; this module checks what needs the whole mission:
-gaps between consecutive segments, speed limits and the geofence.
+gaps between consecutive segments, speed limits and the geofence (sampled on the compiled
+geometry). It is the one place these checks run: :func:`gcs.mission.io.mission_from_dict`
+calls :func:`check_mission`, and :data:`CheckedMission` is the pydantic type (model + these
+checks with the default limits) for request bodies and ``TypeAdapter`` use.
 """
 
 from __future__ import annotations
@@ -12,10 +15,12 @@ from __future__ import annotations
 import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import Annotated, Any
 
-if TYPE_CHECKING:
-    from gcs.mission.model import Mission
+from pydantic import AfterValidator
+
+from gcs.mission.geometry import compile_segment
+from gcs.mission.model import Defaults, Mission
 
 
 @dataclass(frozen=True, slots=True)
@@ -175,9 +180,6 @@ def geofence_problems(fence: Any, segments: Sequence[Any],
     ``None`` segments are skipped."""
     if fence is None:
         return []
-    from gcs.mission.geometry import compile_segment
-    from gcs.mission.model import Defaults
-
     problems = []
     for i, seg in enumerate(segments):
         if seg is None:
@@ -216,3 +218,16 @@ def check_mission(mission: Mission, limits: ValidationLimits = DEFAULT_LIMITS) -
     """Every whole-mission problem (gaps, speed limits, geofence); empty when fine."""
     return check_gaps(mission, limits) + check_speeds(mission, limits) + check_geofence(
         mission, limits)
+
+
+def _passes_checks(mission: Mission) -> Mission:
+    problems = check_mission(mission, DEFAULT_LIMITS)
+    if problems:
+        raise ValueError("; ".join(str(p) for p in problems))
+    return mission
+
+
+CheckedMission = Annotated[Mission, AfterValidator(_passes_checks)]
+"""A Mission that also passed :func:`check_mission` with DEFAULT_LIMITS, as a pydantic type:
+``TypeAdapter(CheckedMission).validate_python(data)`` raises a ValidationError naming each
+problem (use :func:`gcs.mission.io.mission_from_dict` for a list of located problems)."""
