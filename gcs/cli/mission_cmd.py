@@ -1,4 +1,5 @@
-"""`gcs mission ...`: validate a mission file, evaluate its field, fly it kinematically."""
+"""`gcs mission ...`: validate a mission file, evaluate its field, fly it kinematically;
+import / export QGroundControl .plan files (:mod:`gcs.cli.mission_plan_cmd`)."""
 
 from __future__ import annotations
 
@@ -7,6 +8,7 @@ import math
 import sys
 from collections import Counter
 
+from gcs.cli import mission_plan_cmd
 from gcs.cli.output import Progress, emit_json
 from gcs.mission.field import field_at
 from gcs.mission.geometry import compile_path
@@ -17,8 +19,9 @@ from gcs.mission.validation import DEFAULT_LIMITS, MissionError, ValidationLimit
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    """Add `gcs mission {validate,field,fly-kinematic}`."""
-    parser = sub.add_parser("mission", help="mission files: validate, field, fly-kinematic")
+    """Add `gcs mission {validate,field,fly-kinematic,import,export}`."""
+    parser = sub.add_parser(
+        "mission", help="mission files: validate, field, fly-kinematic, import/export .plan")
     msub = parser.add_subparsers(dest="mission_command", metavar="SUBCOMMAND")
     parser.set_defaults(func=lambda args: (parser.print_help(), 2)[1])
 
@@ -50,6 +53,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="start point [m, NED] (default: the mission start)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=cmd_fly_kinematic)
+
+    mission_plan_cmd.register(msub)
 
 
 def _parse_point(text: str) -> tuple[float, float, float]:

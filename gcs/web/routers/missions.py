@@ -7,10 +7,12 @@ from typing import Annotated, Any, Literal
 
 from fastapi import APIRouter, Body, HTTPException, Query, Response, status
 
-from gcs.geodetic import GeodeticOrigin, default_origin
+from gcs.mission.plan_export import export_origin, mission_to_plan
+from gcs.mission.plan_format import PlanFormatError
+from gcs.mission.plan_import import import_plan
+from gcs.mission.validation import MissionError
 from gcs.web.deps import StoreDep, TokenRequired
 from gcs.web.missions import mission_name, segment_count, validate_mission_dict
-from gcs.web.plan_format import PlanFormatError, mission_to_plan, plan_to_mission
 from gcs.web.problems import unprocessable
 from gcs.web.schemas import ImportResult, MissionSummary, StoredMissionOut, ValidationReport
 from gcs.web.store import InvalidMissionId, MissionNotFound, StoredMission, check_mission_id
@@ -133,47 +135,26 @@ def import_mission(
     notes: list[str] = []
     if format == "plan":
         try:
-            imported = plan_to_mission(body, name=name, use_plan_speeds=use_plan_speeds)
+            imported = import_plan(body, name=name, use_plan_speeds=use_plan_speeds)
         except PlanFormatError as e:
             raise unprocessable(
                 [(p.location, p.message) for p in e.problems], kind="plan"
             ) from None
-        data = imported.mission
+        except MissionError as e:
+            raise unprocessable([(p.location, p.message) for p in e.problems]) from None
+        canonical = imported.canonical
         notes = imported.notes
-        o = imported.origin
-        origin = {"lat_deg": o.lat_deg, "lon_deg": o.lon_deg, "alt_m": o.alt_m}
+        origin = imported.origin_dict()
     else:
         data = body
         if name is not None and isinstance(data, dict):
             data = {**data, "name": name}
-    _, canonical = validate_mission_dict(data)
+        _, canonical = validate_mission_dict(data)
     saved_id = None
     if save:
         saved_id = store.unused_id(mission_name(canonical) or "imported")
         store.put(saved_id, canonical)
     return ImportResult(mission=canonical, format=format, origin=origin, notes=notes, id=saved_id)
-
-
-def _origin(
-    mission: dict[str, Any], lat: float | None, lon: float | None, alt: float | None
-) -> GeodeticOrigin:
-    """The export origin: query values, else the mission's own home, else PX4 SITL's home."""
-    home = mission.get("home") if isinstance(mission.get("home"), dict) else None
-    base = default_origin()
-    if home:
-        base = GeodeticOrigin(
-            float(home.get("lat_deg", base.lat_deg)),
-            float(home.get("lon_deg", base.lon_deg)),
-            float(home.get("alt_m", base.alt_m)),
-        )
-    try:
-        return GeodeticOrigin(
-            base.lat_deg if lat is None else lat,
-            base.lon_deg if lon is None else lon,
-            base.alt_m if alt is None else alt,
-        )
-    except ValueError as e:
-        raise unprocessable([("lat", str(e))], root="query") from None
 
 
 @router.get(
@@ -192,7 +173,14 @@ def export_mission(
     stored = _get(store, mission_id)
     if format == "plan":
         try:
-            doc = mission_to_plan(stored.data, _origin(stored.data, lat, lon, alt))
+            origin = export_origin(stored.data, lat, lon, alt)
+        except PlanFormatError as e:
+            # a query value (lat, lon, alt) or the stored mission's home (home.lat_deg ...)
+            p = e.problems[0]
+            root = "query" if p.location in ("lat", "lon", "alt") else "mission"
+            raise unprocessable([(p.location, p.message)], root=root) from None
+        try:
+            doc = mission_to_plan(stored.data, origin)
         except PlanFormatError as e:
             raise unprocessable(
                 [(p.location, p.message) for p in e.problems], kind="plan"
