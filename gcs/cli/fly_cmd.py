@@ -22,12 +22,8 @@ import asyncio
 import contextlib
 import logging
 import math
-import os
 import signal
-import socket
-import subprocess
 import sys
-import tempfile
 import time
 from pathlib import Path
 from typing import Any
@@ -48,6 +44,15 @@ from gcs.offboard.runner import (
     limits_from_mission,
 )
 from gcs.offboard.vehicle import Vehicle
+from gcs.sim_launcher import (
+    SimLaunchError,
+    SimProcess,
+    free_udp_port,  # noqa: F401 - re-exported, see SimBridgeChild
+)
+
+# TRANSITIONAL: the launcher's names as this module exported them (tests/test_fly_mavlink.py,
+# tests/test_geometric_rate.py and bench/ import them from here); import gcs.sim_launcher.
+SimBridgeChild = SimProcess
 
 log = logging.getLogger(__name__)
 
@@ -110,96 +115,6 @@ def attitude_rate_link_problem(url: str, rate_hz: float) -> str | None:
         "downlink). Over a radio fly --controller velocity --rate 10, or run gcs fly on the "
         "companion computer"
     )
-
-
-def free_udp_port() -> int:
-    """A loopback UDP port nobody is bound to right now."""
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
-
-
-class SimBridgeChild:
-    """``python -m sim_bridge`` as a child process on free loopback ports.
-
-    ``start()`` returns the MAVSDK URL to connect to; ``stop()`` terminates it (and kills it
-    if it does not exit); the child's log is kept in a temp file (``log_text()``).
-    """
-
-    def __init__(
-        self,
-        speed: float = 1.0,
-        world: Path | None = None,
-        extra_args: tuple[str, ...] = (),
-        seed: int = 0,
-    ):
-        self.speed = float(speed)
-        self.world = world
-        self.extra_args = tuple(extra_args)
-        self.seed = seed
-        self.api_port = free_udp_port()
-        self.gcs_port = free_udp_port()
-        self.proc: subprocess.Popen | None = None
-        self.log_path: Path | None = None
-        self._log: Any = None
-
-    @property
-    def url(self) -> str:
-        return f"udpin://127.0.0.1:{self.api_port}"
-
-    def start(self) -> str:
-        fd, name = tempfile.mkstemp(prefix="gcs-fly-sim-", suffix=".log")
-        os.close(fd)
-        self.log_path = Path(name)
-        cmd = [
-            sys.executable,
-            "-m",
-            "sim_bridge",
-            "--api-port",
-            str(self.api_port),
-            "--gcs-port",
-            str(self.gcs_port),
-            "--speed",
-            f"{self.speed:g}",
-            "--seed",
-            str(self.seed),
-            "--log-level",
-            "INFO",
-        ]
-        if self.world is not None:
-            cmd += ["--world", str(self.world)]
-        cmd += list(self.extra_args)
-        self._log = open(self.log_path, "wb")  # noqa: SIM115 - closed in stop()
-        self.proc = subprocess.Popen(cmd, stdout=self._log, stderr=subprocess.STDOUT)
-        return self.url
-
-    def alive(self) -> bool:
-        return self.proc is not None and self.proc.poll() is None
-
-    def log_text(self) -> str:
-        return self.log_path.read_text(errors="replace") if self.log_path else ""
-
-    def stop(self) -> int | None:
-        proc, self.proc = self.proc, None
-        if proc is None:
-            return None
-        if proc.poll() is None:
-            proc.send_signal(signal.SIGINT)
-            try:
-                proc.wait(5)
-            except subprocess.TimeoutExpired:
-                proc.kill()
-                proc.wait(5)
-        if self._log is not None:
-            self._log.close()
-        return proc.returncode
-
-    def __enter__(self) -> SimBridgeChild:
-        self.start()
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        self.stop()
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -353,6 +268,13 @@ def handler(args: argparse.Namespace) -> int:
     except KeyboardInterrupt:
         sys.stderr.write("gcs fly: interrupted\n")
         return EXIT_CODES["aborted"]
+    except SimLaunchError as e:
+        reason = f"the simulator did not start: {e}"
+        if args.json:
+            emit_json({"outcome": "refused", "reason": reason})
+        else:
+            sys.stderr.write(f"gcs fly: {reason}\n")
+        return EXIT_CODES["refused"]
     if args.json:
         emit_json(summary)
     else:
@@ -408,7 +330,7 @@ def attitude_rate_controller(vehicle: str, gains_path: Path | None = None) -> An
 
 
 async def _fly(args: argparse.Namespace, controller: Any) -> dict[str, Any]:
-    child: SimBridgeChild | None = None
+    child: SimProcess | None = None
     vehicle: Vehicle
     rate = _loop_rate_hz(args)
     attitude_rate = args.controller == "attitude-rate"
@@ -428,10 +350,12 @@ async def _fly(args: argparse.Namespace, controller: Any) -> dict[str, Any]:
         url = args.connect or DEFAULT_URL
         clock = RealClock()
         if args.sim:
-            child = SimBridgeChild(
-                speed=args.sim_speed, world=args.world, extra_args=("--vehicle", args.vehicle)
-            )
-            url = child.start()
+            child = SimProcess(speed=args.sim_speed, world=args.world, vehicle=args.vehicle)
+            try:
+                url = child.start()
+            except SimLaunchError:
+                child.cleanup()
+                raise
             clock = RealClock(speed=args.sim_speed)
         if attitude_rate:
             telemetry = ATTITUDE_RATE_HZ
@@ -496,6 +420,7 @@ async def _fly(args: argparse.Namespace, controller: Any) -> dict[str, Any]:
             child.stop()
             if not alive:
                 log.error("the simulator exited early; its log:\n%s", child.log_text()[-4000:])
+            child.cleanup()
     out = summary.to_dict()
     out["url"] = vehicle.url
     out["wall_s"] = time.monotonic() - t0
