@@ -51,7 +51,13 @@ def xyz(x: Sequence[float] | np.ndarray) -> Vec3T:
 
 
 def wrap_pi(angle_rad: float) -> float:
-    """Angle wrapped into (-pi, pi]."""
+    """Angle wrapped into (-pi, pi].
+
+    Deliberately not ``contract.frames.wrap_pi`` ([-pi, pi)): the sequencer unwraps a
+    circle's swept angle with this, and an exact half-turn step must count as +pi (in the
+    direction of travel). With [-pi, pi) a re-acquisition exactly opposite the last point
+    (test_mission_sequencer's test_re_acquiring_a_circle_counts_its_sweep_from_there) reads
+    progress 0.0 instead of 0.75. Elsewhere the two agree bit for bit."""
     a = math.fmod(angle_rad + math.pi, TWO_PI)
     if a <= 0.0:
         a += TWO_PI
