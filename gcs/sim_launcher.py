@@ -16,15 +16,17 @@ What :class:`SimProcess` does:
   file in a private temporary directory (``log_text()``), ``PYTHONUNBUFFERED=1``. On Linux
   the child gets SIGTERM if the thread that started it dies, even by SIGKILL
   (``PR_SET_PDEATHSIG``), so no simulator outlives its ground station.
-- **Readiness**: ``start()`` returns once the first MAVLink datagram arrived on the API port
-  (the port is held by a socket of ours until then, then released for MAVSDK), or raises
-  :class:`SimLaunchError` with the log's tail when the child exits or stays silent.
+- **Readiness**: ``start()`` (``await start_async()`` in a coroutine) returns once the
+  first MAVLink datagram arrived on the API port (held by a socket of ours until then, then
+  released for MAVSDK), or raises :class:`SimLaunchError` with the log's tail when the child
+  exits or stays silent.
 - **Stop**: SIGTERM to the child's process group, SIGKILL after a grace period;
   ``cleanup()`` also removes the temporary directory (done at garbage collection too).
 """
 
 from __future__ import annotations
 
+import asyncio
 import contextlib
 import ctypes
 import json
@@ -206,9 +208,18 @@ class SimProcess:
             self._close_ready_sock()
 
     def start(self, ready_timeout_s: float = READY_TIMEOUT_S) -> str:
-        """Spawn the child and wait until it is sending; returns :attr:`url`."""
+        """Spawn the child and wait until it is sending; returns :attr:`url`. Blocks: in a
+        coroutine use :meth:`start_async`."""
         self.spawn()
         self.wait_ready(ready_timeout_s)
+        return self.url
+
+    async def start_async(self, ready_timeout_s: float = READY_TIMEOUT_S) -> str:
+        """:meth:`start` for an event loop: spawns on the loop's thread (the thread the
+        child's die-with-parent signal is tied to) and waits for readiness in a worker
+        thread, so other flights on the loop keep their deadlines."""
+        self.spawn()
+        await asyncio.to_thread(self.wait_ready, ready_timeout_s)
         return self.url
 
     def _close_ready_sock(self) -> None:

@@ -352,7 +352,7 @@ async def _fly(args: argparse.Namespace, controller: Any) -> dict[str, Any]:
         if args.sim:
             child = SimProcess(speed=args.sim_speed, world=args.world, vehicle=args.vehicle)
             try:
-                url = child.start()
+                url = await child.start_async()
             except SimLaunchError:
                 child.cleanup()
                 raise

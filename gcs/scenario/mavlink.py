@@ -63,7 +63,7 @@ async def fly_mavlink(scenario: Scenario, controller: str, seed: int,
     """Fly ``scenario`` with ``controller`` over MAVLink against a fresh simulator process."""
     bridge = SimProcess(world=scenario.world_raw, seed=seed, vehicle=scenario.vehicle)
     try:
-        url = bridge.start()
+        url = await bridge.start_async()
     except SimLaunchError as exc:
         bridge.cleanup()
         raise ScenarioRunError(f"the simulator did not start: {exc}") from exc

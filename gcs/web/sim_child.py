@@ -3,9 +3,8 @@ face (`await start()`, `await stop()`), for `gcs serve --sim`.
 
 The web app never imports the simulator: it runs it as a separate program speaking MAVLink,
 exactly as it would talk to PX4 SITL (ports, process group, readiness, die-with-parent and
-stopping are the launcher's). The child is spawned on the event loop's thread (the thread
-that lives as long as the server, which the child's die-with-parent signal is tied to); only
-the wait for readiness and the stop's grace period run in a worker thread. Its log level is
+stopping are the launcher's; `start_async` spawns on the event loop's thread, which lives as
+long as the server). The stop's grace period runs in a worker thread. Its log level is
 WARNING; what it logged is re-logged here when it stops.
 """
 
@@ -69,8 +68,7 @@ class SimChild:
         if self.running:
             return
         try:
-            self._proc.spawn()
-            await asyncio.to_thread(self._proc.wait_ready, ready_timeout_s)
+            await self._proc.start_async(ready_timeout_s)
         except SimLaunchError as exc:
             log.error("simulator did not start: %s", exc)
 
