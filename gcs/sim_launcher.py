@@ -115,11 +115,22 @@ class SimProcess:
         self.gcs_port = gcs_port if gcs_port is None else (gcs_port or free_udp_port())
         self.log_level = log_level
         self.proc: subprocess.Popen[bytes] | None = None
-        self._dir = Path(tempfile.mkdtemp(prefix="gcs-sim-"))
-        self._finalizer = weakref.finalize(self, shutil.rmtree, self._dir, True)
-        self.log_path = self._dir / "sim_bridge.log"
+        self._dir: Path | None = None  # created when first needed (no I/O here)
+        self._finalizer: weakref.finalize | None = None
         self._log: Any = None
         self._ready_sock: socket.socket | None = None
+
+    def _workdir(self) -> Path:
+        """The private temporary directory (log, world file), removed by cleanup()."""
+        if self._dir is None:
+            self._dir = Path(tempfile.mkdtemp(prefix="gcs-sim-"))
+            self._finalizer = weakref.finalize(self, shutil.rmtree, self._dir, True)
+        return self._dir
+
+    @property
+    def log_path(self) -> Path | None:
+        """Where the child's output goes (None before anything was written)."""
+        return self._dir / "sim_bridge.log" if self._dir is not None else None
 
     # -- what runs
     @property
@@ -131,7 +142,7 @@ class SimProcess:
         if self.world is None:
             return None
         if isinstance(self.world, dict):
-            path = self._dir / "world.json"
+            path = self._workdir() / "world.json"
             path.write_text(json.dumps(self.world), encoding="utf-8")
             return str(path)
         return str(self.world)
@@ -164,7 +175,7 @@ class SimProcess:
             self._close_ready_sock()
             raise SimLaunchError(f"API port {self.api_port} is taken: {exc}") from None
         cmd = self.command()
-        self._log = open(self.log_path, "wb")  # noqa: SIM115 - closed in stop()
+        self._log = open(self._workdir() / "sim_bridge.log", "wb")  # noqa: SIM115 - stop()
         try:
             self.proc = subprocess.Popen(
                 cmd,
@@ -248,6 +259,8 @@ class SimProcess:
 
     def log_text(self) -> str:
         """The child's output so far (stdout and stderr)."""
+        if self.log_path is None:
+            return ""
         try:
             return self.log_path.read_text(errors="replace")
         except OSError:
@@ -279,7 +292,8 @@ class SimProcess:
     def cleanup(self) -> None:
         """Stop the child and remove its temporary directory (log, world file)."""
         self.stop()
-        self._finalizer()
+        if self._finalizer is not None:
+            self._finalizer()
 
     def __enter__(self) -> SimProcess:
         self.start()
