@@ -3,12 +3,12 @@
 from __future__ import annotations
 
 import json
-import socket
 
 import pytest
 
 from airframe.param_meta import PARAM_META
 from gcs.cli.main import main
+from gcs.sim_launcher import free_udp_port
 
 
 def run(capsys, *argv):
@@ -54,15 +54,9 @@ def test_show_missing_file(tmp_path, capsys):
     assert code == 2 and "file not found" in err
 
 
-def _free_udp_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
 @pytest.mark.mavlink
 def test_diff_without_vehicle_says_no_heartbeat(capsys):
-    port = _free_udp_port()
+    port = free_udp_port()
     code, out, _ = run(capsys, "params", "diff", "custom_hexa", "--connect",
                        f"udpin://127.0.0.1:{port}", "--timeout", "0.5", "--json")
     obj = json.loads(out)

@@ -8,12 +8,8 @@ from __future__ import annotations
 
 import asyncio
 import json
-import socket
-import subprocess
-import sys
 import time
 from collections.abc import Iterator
-from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
@@ -33,27 +29,13 @@ from airframe.params import (
     values_equal,
 )
 from gcs.cli.main import main
+from gcs.sim_launcher import SimProcess
 
 pytestmark = pytest.mark.mavlink
-REPO = Path(__file__).resolve().parents[1]
 
 
-def _free_udp_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-@dataclass
-class Sim:
-    proc: subprocess.Popen
-    api_port: int
-    gcs_port: int
-
-    @property
-    def url(self) -> str:
-        """What the CLI connects to (the offboard-API link)."""
-        return f"udpin://127.0.0.1:{self.api_port}"
+class Sim(SimProcess):
+    """The simulator (gcs.sim_launcher) with the test's ground-station URL."""
 
     @property
     def client_url(self) -> str:
@@ -61,29 +43,20 @@ class Sim:
         return f"udpin://127.0.0.1:{self.gcs_port}"
 
 
-def start_sim(log_path: Path) -> Sim:
-    api, gcs = _free_udp_port(), _free_udp_port()
-    log = log_path.open("w")
-    proc = subprocess.Popen(
-        [sys.executable, "-m", "sim_bridge", "--vehicle", "custom_hexa", "--api-port", str(api),
-         "--gcs-port", str(gcs), "--log-level", "WARNING", "--duration", "120"],
-        cwd=REPO, stdout=subprocess.DEVNULL, stderr=log,
-    )
-    return Sim(proc, api, gcs)
+def start_sim() -> Sim:
+    """The simulator on free ports, sending (the CLI uses ``sim.url``, its offboard-API link)."""
+    sim = Sim(vehicle="custom_hexa", log_level="WARNING", extra_args=("--duration", "120"))
+    sim.start()
+    return sim
 
 
 def stop_sim(sim: Sim) -> None:
-    sim.proc.terminate()
-    try:
-        sim.proc.wait(timeout=10)
-    except subprocess.TimeoutExpired:
-        sim.proc.kill()
-        sim.proc.wait()
+    sim.cleanup()
 
 
 @pytest.fixture
-def sim(tmp_path) -> Iterator[Sim]:
-    s = start_sim(tmp_path / "sim.log")
+def sim() -> Iterator[Sim]:
+    s = start_sim()
     yield s
     stop_sim(s)
 
@@ -245,7 +218,7 @@ def test_simulator_flies_differently_after_gain_upload(tmp_path, capsys):
     """
     flights = {}
     for label, gain in (("stock", None), ("uploaded", 4.0)):
-        sim = start_sim(tmp_path / f"sim_{label}.log")
+        sim = start_sim()
         try:
             if gain is not None:
                 f = modified_stock(tmp_path, {"MPC_XY_VEL_P_ACC": gain}, "gain.params")
