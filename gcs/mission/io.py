@@ -3,25 +3,24 @@
 ``load_mission`` / ``mission_from_dict`` raise :class:`MissionError` whose ``problems`` list
 every problem found (per-field errors from the pydantic models, then the whole-mission
 checks: gaps, speed limits, geofence), each with a location such as ``segments[3].radius``.
-``save_mission`` writes atomically (temporary file in the same directory + ``os.replace``).
+``save_mission`` writes atomically (:mod:`common.atomic_write`).
 """
 
 from __future__ import annotations
 
-import contextlib
 import json
 import os
-import tempfile
 from pathlib import Path
 from typing import Any
 
 from pydantic import TypeAdapter, ValidationError
 
+from common.atomic_write import atomic_write_text
+from gcs.mission.geometry import compile_path
 from gcs.mission.model import (
     OBSTACLE_TYPES,
     SCHEMA_ID,
     SEGMENT_TYPES,
-    SKIP_MISSION_CHECKS,
     Defaults,
     Geofence,
     Mission,
@@ -170,7 +169,7 @@ def mission_from_dict(data: Any, limits: ValidationLimits | None = None) -> Miss
     if "schema" not in data:
         problems.append(Problem("schema", f"required field is missing (expected {SCHEMA_ID!r})"))
     try:
-        mission = Mission.model_validate(data, context={SKIP_MISSION_CHECKS: True})
+        mission = Mission.model_validate(data)
     except ValidationError as exc:
         problems += problems_from_validation_error(exc)
         problems += _partial_checks(data, limits)
@@ -215,27 +214,13 @@ def mission_to_dict(mission: Mission) -> dict[str, Any]:
 
 def save_mission(path: str | os.PathLike[str], mission: Mission) -> None:
     """Write a mission file atomically (a reader never sees a half-written file)."""
-    target = Path(path)
     text = json.dumps(mission_to_dict(mission), indent=2, allow_nan=False) + "\n"
-    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp",
-                               dir=str(target.parent) or ".")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            fh.write(text)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, target)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            os.unlink(tmp)
-        raise
+    atomic_write_text(path, text)
 
 
 def mission_summary(mission: Mission) -> dict[str, Any]:
     """Headline figures of a valid mission: name, segment count and kinds, path length [m],
     nominal time (length / speed + hovers, no ramps) [s], obstacles, finish."""
-    from gcs.mission.geometry import compile_path
-
     path = compile_path(mission)
     return {
         "name": mission.name,
