@@ -29,9 +29,9 @@ from typing import Any
 import numpy as np
 
 from contract.so3 import exp_so3
-from gcs.offboard.gains import preset_gains
-from gcs.offboard.geometric import GeometricVelocityController
-from gcs.offboard.thrust_model import ThrustModel
+from gcs.offboard.controllers.gains import preset_gains
+from gcs.offboard.controllers.geometric import GeometricVelocityController
+from gcs.offboard.controllers.thrust_model import ThrustModel
 
 # Inertial data of the two Table 4.1 vehicles (Typhoon: Gazebo model, thesis mass; custom
 # hexa: thesis mass, inertia of a 1.4 kg hexa). Only the cost is measured here.
@@ -101,18 +101,18 @@ async def _fly_over_mavlink(vehicle: str, speed_m_s: float) -> Any:
 
     os.environ.setdefault("MAVLINK20", "1")
     from airframe.spec import load_vehicle_spec
-    from gcs.cli.fly_cmd import SimBridgeChild
     from gcs.mission.model import Mission
     from gcs.offboard.controllers.registry import ControllerOptions, controller_factory
-    from gcs.offboard.guidance_loop import GuidanceConfig
+    from gcs.offboard.guidance.guidance_loop import GuidanceConfig
     from gcs.offboard.mavsdk_vehicle import MavsdkVehicle, RealClock
     from gcs.offboard.runner import MissionRunner, RunnerConfig
+    from gcs.sim_launcher import SimProcess
 
     raw = json.loads(CIRCLE_MISSION.read_text())
     raw["defaults"]["speed"] = speed_m_s
     mission = Mission.model_validate(raw)
     k = MAVLINK_SIM_SPEED
-    sim = SimBridgeChild(speed=k, extra_args=("--vehicle", vehicle))
+    sim = SimProcess(speed=k, extra_args=("--vehicle", vehicle))
     sim.start()
     link = MavsdkVehicle(sim.url, clock=RealClock(speed=k), telemetry_rate_hz=100.0)
     config = RunnerConfig(

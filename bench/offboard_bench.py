@@ -30,11 +30,11 @@ from typing import Any
 
 import numpy as np
 
-from gcs.cli.fly_cmd import SimBridgeChild
 from gcs.mission.model import Mission
 from gcs.offboard.mavsdk_vehicle import MavsdkVehicle, RealClock
 from gcs.offboard.record import read_record
 from gcs.offboard.runner import MissionRunner, RunnerConfig, RunnerPhase, RunnerStatus
+from gcs.sim_launcher import SimProcess
 
 
 def _ms(values: list[float], q: float) -> float | None:
@@ -67,7 +67,7 @@ async def _measure(rate_hz: float, duration_s: float, settle_s: float) -> dict[s
             "geofence": {"max_horizontal_m": 30, "max_altitude_m": 5},
         }
     )
-    sim = SimBridgeChild(speed=1.0)
+    sim = SimProcess(speed=1.0)
     sim.start()
     vehicle = MavsdkVehicle(sim.url, clock=RealClock(), telemetry_rate_hz=50.0)
     intervals: list[float] = []

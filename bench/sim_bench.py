@@ -32,8 +32,8 @@ def _closed_loop_rtf(duration_s: float) -> tuple[float, float]:
     from contract.setpoints import VelocitySetpoint
     from gcs.mission.io import mission_from_dict
     from gcs.mission.sequencer import Sequencer
+    from sim_bridge.control.flight_tasks import Takeoff
     from sim_bridge.core import SimCore
-    from sim_bridge.flight_tasks import Takeoff
     from sim_bridge.simulation import Simulation
 
     raw = json.loads((EXAMPLES / "thesis-circle.json").read_text())

@@ -45,10 +45,10 @@ from contract.setpoints import (
 )
 from contract.state import VehicleState
 from sim_bridge.battery import Battery
-from sim_bridge.cascade import Cascade, param_value
-from sim_bridge.flight_tasks import FlightTask, TaskContext
+from sim_bridge.control.cascade import Cascade, param_value
+from sim_bridge.control.flight_tasks import FlightTask, TaskContext
+from sim_bridge.control.mixer import HexaMixer
 from sim_bridge.jsbsim_model import JSBSimHexa
-from sim_bridge.mixer import HexaMixer
 from sim_bridge.world import World
 
 log = logging.getLogger(__name__)

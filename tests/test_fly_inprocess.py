@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from gcs.mission.io import load_mission
-from gcs.mission.model import SKIP_MISSION_CHECKS, Mission
+from gcs.mission.model import Mission
 from gcs.offboard.record import read_record
 from gcs.offboard.runner import MissionRunner, RunnerConfig, RunnerPhase, RunnerStatus
 from gcs.offboard.sim_vehicle import SimVehicle
@@ -234,7 +234,7 @@ async def test_geofence_leaving_mission_is_refused_before_takeoff(tmp_path):
     assert "segments[1]" in summary.reason and "geofence" in summary.reason
     assert vehicle.core is None or not vehicle.autopilot.armed
     # A Mission object that skipped validation: the runner's own preflight still refuses it.
-    unchecked = Mission.model_validate(raw, context={SKIP_MISSION_CHECKS: True})
+    unchecked = Mission.model_validate(raw)
     summary, _, vehicle, _ = await fly(unchecked, tmp_path=tmp_path)
     assert summary.outcome == "refused"
     assert "segment 1 (circle) leaves the limits: geofence radius by" in summary.reason

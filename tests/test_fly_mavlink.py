@@ -22,15 +22,15 @@ os.environ.setdefault("MAVLINK20", "1")
 from pymavlink import mavutil  # noqa: E402
 
 from contract.modes import FlightMode  # noqa: E402
-from gcs.cli.fly_cmd import SimBridgeChild, free_udp_port  # noqa: E402
-from gcs.mission.model import SKIP_MISSION_CHECKS, Mission  # noqa: E402
-from gcs.offboard.guidance_loop import GuidanceConfig  # noqa: E402
+from gcs.mission.model import Mission  # noqa: E402
+from gcs.offboard.guidance.guidance_loop import GuidanceConfig  # noqa: E402
 from gcs.offboard.mavsdk_vehicle import (
     MavsdkVehicle,  # noqa: E402
     RealClock,  # noqa: E402
 )
 from gcs.offboard.record import read_record  # noqa: E402
 from gcs.offboard.runner import MissionRunner, RunnerConfig, RunnerPhase  # noqa: E402
+from gcs.sim_launcher import SimProcess, free_udp_port  # noqa: E402
 
 pytestmark = [pytest.mark.mavlink, pytest.mark.slow]
 
@@ -152,7 +152,7 @@ class Pilot:
 
 
 async def fly(mission, tmp_path, script=None, sim=None, **cfg):
-    sim = sim or SimBridgeChild(speed=SPEED)
+    sim = sim or SimProcess(speed=SPEED)
     if sim.proc is None:
         sim.start()
     vehicle = MavsdkVehicle(sim.url, clock=RealClock(speed=sim.speed))
@@ -178,7 +178,7 @@ def col(rows, name):
 
 
 async def test_example_mission_end_to_end_over_mavsdk(tmp_path):
-    sim = SimBridgeChild(speed=SPEED)
+    sim = SimProcess(speed=SPEED)
     try:
         summary, rows, vehicle, _ = await fly(example_at(0.5), tmp_path, sim=sim)
         await vehicle.close()
@@ -214,7 +214,7 @@ async def test_pause_holds_then_reverse_flies_back_over_mavsdk(tmp_path):
         script.runner.hold()
 
     script = Script([(5.0, pause), (13.0, reverse), (21.0, stop)])
-    sim = SimBridgeChild(speed=SPEED)
+    sim = SimProcess(speed=SPEED)
     try:
         summary, rows, vehicle, _ = await fly(short_line(), tmp_path, script=script, sim=sim)
         await vehicle.close()
@@ -241,7 +241,7 @@ async def test_killed_guidance_task_gets_hold_within_a_second(tmp_path):
         script.runner.guidance_task.cancel()
 
     script = Script([(4.0, kill)])
-    sim = SimBridgeChild(speed=1.0)  # real time: "within 1 s" with the default watchdog
+    sim = SimProcess(speed=1.0)  # real time: "within 1 s" with the default watchdog
     try:
         summary, _, vehicle, _ = await fly(
             short_line(), tmp_path, script=script, sim=sim, relaxed=False
@@ -272,7 +272,7 @@ async def test_killed_guidance_task_gets_hold_within_a_second(tmp_path):
 
 
 async def test_pilot_mode_change_stops_streaming_and_is_reported(tmp_path):
-    sim = SimBridgeChild(speed=SPEED)
+    sim = SimProcess(speed=SPEED)
     sim.start()
     pilot = Pilot(sim.gcs_port)
     marks = {}
@@ -301,8 +301,8 @@ async def test_pilot_mode_change_stops_streaming_and_is_reported(tmp_path):
 
 
 async def test_geofence_leaving_mission_is_refused_before_takeoff(tmp_path):
-    unchecked = Mission.model_validate(LEAVES_FENCE, context={SKIP_MISSION_CHECKS: True})
-    sim = SimBridgeChild(speed=SPEED)
+    unchecked = Mission.model_validate(LEAVES_FENCE)
+    sim = SimProcess(speed=SPEED)
     try:
         summary, _, vehicle, _ = await fly(unchecked, tmp_path, sim=sim)
         await vehicle.connect(10.0)

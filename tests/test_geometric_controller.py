@@ -15,9 +15,9 @@ from hypothesis import strategies as st
 
 from airframe.spec import GRAVITY_M_S2
 from contract.so3 import exp_so3, hat, is_rotation, log_so3, rot_x, rot_y, rot_z, yaw_of
-from gcs.offboard.gains import GeometricGains, preset_gains
-from gcs.offboard.geometric import E3, GeometricVelocityController, desired_attitude
-from gcs.offboard.thrust_model import ThrustModel
+from gcs.offboard.controllers.gains import GeometricGains, preset_gains
+from gcs.offboard.controllers.geometric import E3, GeometricVelocityController, desired_attitude
+from gcs.offboard.controllers.thrust_model import ThrustModel
 
 
 @dataclass(frozen=True)

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from gcs.offboard.gains import (
+from gcs.offboard.controllers.gains import (
     GAIN_NAMES,
     PRESETS,
     GainsError,

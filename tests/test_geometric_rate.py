@@ -25,7 +25,7 @@ from gcs.offboard.controllers.attitude_rate import (
     GeometricRateController,
     attitude_rate_factory,
 )
-from gcs.offboard.guards import SafetyLimits
+from gcs.offboard.guidance.guards import SafetyLimits
 from gcs.offboard.runner import MissionRunner, RunnerConfig
 from gcs.offboard.sim_vehicle import SimVehicle
 
@@ -129,12 +129,12 @@ async def test_thesis_circle_attitude_rate_over_mavsdk(tmp_path) -> None:
     """SET_ATTITUDE_TARGET body rates + thrust through MAVSDK at 100 Hz to the MAVLink
     simulator at 2x real time. Measured 0.3 cm RMS, 1.6 cm max at 0.5 m/s."""
     os.environ.setdefault("MAVLINK20", "1")
-    from gcs.cli.fly_cmd import SimBridgeChild
-    from gcs.offboard.guidance_loop import GuidanceConfig
+    from gcs.offboard.guidance.guidance_loop import GuidanceConfig
     from gcs.offboard.mavsdk_vehicle import MavsdkVehicle, RealClock
+    from gcs.sim_launcher import SimProcess
 
     speed = 2.0
-    sim = SimBridgeChild(speed=speed, extra_args=("--vehicle", "typhoon_h480"))
+    sim = SimProcess(speed=speed, extra_args=("--vehicle", "typhoon_h480"))
     sim.start()
     vehicle = MavsdkVehicle(sim.url, clock=RealClock(speed=speed), telemetry_rate_hz=100.0)
     # Stall-sensitive thresholds in wall-clock terms (shared 2-core machine), as the other

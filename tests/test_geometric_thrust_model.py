@@ -8,7 +8,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from airframe.spec import GRAVITY_M_S2, Rotor, VehicleSpec
-from gcs.offboard.thrust_model import ThrustModel
+from gcs.offboard.controllers.thrust_model import ThrustModel
 
 
 def make_spec(mass_kg: float = 2.25, max_thrust_n: float = 9.0) -> VehicleSpec:

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from airframe.spec import load_vehicle_spec
-from sim_bridge.mixer import HexaMixer, allocation_matrix, effectiveness_matrix
+from sim_bridge.control.mixer import HexaMixer, allocation_matrix, effectiveness_matrix
 
 VEHICLES = ("custom_hexa", "typhoon_h480")
 

@@ -2,26 +2,22 @@
 
 from __future__ import annotations
 
-import socket
 import time
 
 import pytest
 
 from gcs.offboard.mavsdk_vehicle import MavsdkVehicle
 from gcs.offboard.vehicle import VehicleConnectError, VehicleError
+from gcs.sim_launcher import free_udp_port
 
 pytestmark = pytest.mark.mavlink
 
 
-def _free_udp_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 @pytest.mark.parametrize("scheme", ["udpin://127.0.0.1", "udpout://127.0.0.1"])
 async def test_nothing_answers_fails_within_timeout_with_clear_message(scheme):
-    url = f"{scheme}:{_free_udp_port()}"
+    url = f"{scheme}:{free_udp_port()}"
     vehicle = MavsdkVehicle(url)
     t0 = time.monotonic()
     with pytest.raises(VehicleConnectError) as err:

@@ -10,7 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from contract.setpoints import PositionSetpoint, RateSetpoint, VelocitySetpoint
-from gcs.offboard.guards import (
+from gcs.offboard.guidance.guards import (
     CircleFence,
     PolygonFence,
     SafetyLimits,

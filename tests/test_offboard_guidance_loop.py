@@ -19,8 +19,8 @@ from contract.setpoints import PositionSetpoint, VelocitySetpoint
 from contract.telemetry import VehicleSnapshot
 from gcs.mission.model import Hover, Line, Mission
 from gcs.mission.sequencer import Sequencer, SequencerConfig
-from gcs.offboard.guards import CircleFence, SafetyLimits
-from gcs.offboard.guidance_loop import (
+from gcs.offboard.guidance.guards import CircleFence, SafetyLimits
+from gcs.offboard.guidance.guidance_loop import (
     Action,
     ControlKind,
     GuidanceConfig,

@@ -16,8 +16,13 @@ import pytest
 from airframe.params import load_vehicle_params
 from contract.telemetry import VehicleSnapshot
 from gcs.mission.model import Mission
-from gcs.offboard.guards import SafetyLimits
-from gcs.offboard.guidance_loop import GuidanceConfig, GuidanceLoop, Phase, VelocityController
+from gcs.offboard.guidance.guards import SafetyLimits
+from gcs.offboard.guidance.guidance_loop import (
+    GuidanceConfig,
+    GuidanceLoop,
+    Phase,
+    VelocityController,
+)
 from gcs.offboard.runner import LinkLostError, MissionRunner, RunnerConfig, RunnerPhase
 from gcs.offboard.sim_vehicle import SimVehicle
 from gcs.offboard.vehicle import VehicleError

@@ -15,7 +15,6 @@ from __future__ import annotations
 import asyncio
 import importlib.util
 import random
-import socket
 import subprocess
 import sys
 import time
@@ -24,8 +23,10 @@ from pathlib import Path
 import pytest
 from pymavlink.dialects.v20 import common as mavlink2
 
+from contract.setpoints import VelocitySetpoint
+from contract.telemetry import LINK_LOST_AFTER_S
 from gcs.offboard.mavsdk_vehicle import MavsdkVehicle
-from gcs.offboard.vehicle import LINK_LOST_AFTER_S, VelocitySetpoint
+from gcs.sim_launcher import free_udp_port
 from sim_bridge.radio import RadioEmulator
 from sim_bridge.radio_link import RadioLinkConfig
 
@@ -43,10 +44,6 @@ OUTAGE_S = 5.0
 OBL_MODE = {0: "HOLD", 1: "HOLD", 2: "HOLD", 3: "RETURN_TO_LAUNCH", 4: "LAND", 5: "HOLD"}
 
 
-def _free_udp_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 @pytest.fixture
@@ -57,7 +54,7 @@ def radio(tmp_path):
     emu = RadioEmulator(config, str(link_a), str(link_b)).start()
     sim = subprocess.Popen(
         [sys.executable, "-m", "sim_bridge", "--serial", f"{link_a}:57600", "--no-gcs-port"]
-        + ["--api-port", str(_free_udp_port()), "--log-level", "WARNING"],
+        + ["--api-port", str(free_udp_port()), "--log-level", "WARNING"],
         stdout=subprocess.DEVNULL,
     )
     try:

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
-import socket
 import subprocess
 import sys
 import time
@@ -23,6 +22,7 @@ from mavsdk.plugins.offboard import VelocityNedYaw
 
 from gcs.offboard.link_budget import TxbufBackoff, link_budget
 from gcs.offboard.link_budget_mavsdk import apply_stream_plan, follow_radio_status, radio_system
+from gcs.sim_launcher import free_udp_port
 from sim_bridge.radio import RadioEmulatorProcess
 from sim_bridge.radio_link import RadioLinkConfig
 
@@ -32,10 +32,6 @@ SHARE = 0.5
 CAPACITY_B_S = 5760.0
 
 
-def _free_udp_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
 
 
 def _line_bytes(counters: dict) -> tuple[int, int]:
@@ -67,7 +63,7 @@ def radio_and_sim(request, tmp_path):
     emu = RadioEmulatorProcess(config, str(link_a), str(link_b)).start()
     sim = subprocess.Popen(
         [sys.executable, "-m", "sim_bridge", "--serial", f"{link_a}:57600", "--no-gcs-port"]
-        + ["--api-port", str(_free_udp_port()), "--log-level", "WARNING"],
+        + ["--api-port", str(free_udp_port()), "--log-level", "WARNING"],
         stdout=subprocess.DEVNULL,
     )
     try:

@@ -22,8 +22,8 @@ from contract.frames import (
     quat_to_euler,
     yaw_of,
 )
-from sim_bridge.cascade import Cascade, CascadeGains, limit_xy_priority, param_value
-from sim_bridge.mixer import HexaMixer
+from sim_bridge.control.cascade import Cascade, CascadeGains, limit_xy_priority, param_value
+from sim_bridge.control.mixer import HexaMixer
 
 
 def make(vehicle: str = "custom_hexa") -> Cascade:

@@ -12,8 +12,8 @@ import pytest
 
 from contract.frames import quat_dcm_z, tilt_of
 from contract.setpoints import PositionSetpoint, VelocitySetpoint
+from sim_bridge.control.flight_tasks import Hold, ReturnToLaunch, Takeoff
 from sim_bridge.core import SimCore
-from sim_bridge.flight_tasks import Hold, ReturnToLaunch, Takeoff
 from sim_bridge.simulation import Simulation
 from sim_bridge.world import (
     Cylinder,

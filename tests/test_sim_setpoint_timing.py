@@ -18,8 +18,8 @@ from contract.setpoints import (
     ThrustMomentSetpoint,
     VelocitySetpoint,
 )
+from sim_bridge.control.flight_tasks import Takeoff
 from sim_bridge.core import SimCore
-from sim_bridge.flight_tasks import Takeoff
 
 SPEC = load_vehicle_spec("custom_hexa")
 WEIGHT_N = SPEC.mass_kg * GRAVITY_M_S2

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from sim_bridge.control.flight_tasks import Land, Takeoff
 from sim_bridge.core import SimCore
-from sim_bridge.flight_tasks import Land, Takeoff
 
 
 def test_takeoff_hover_land_disarm():

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from gcs.mission import compile_path, load_mission, mission_from_dict
-from gcs.offboard.trajectory import TimedReference
+from gcs.offboard.controllers.timed_reference import TimedReference
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 MIXED = compile_path(load_mission(EXAMPLES / "line-hover-circle-hover-line.json"))

@@ -5,7 +5,7 @@ from __future__ import annotations
 import asyncio
 import json
 
-from gcs.offboard.vehicle import VehicleSnapshot
+from contract.telemetry import VehicleSnapshot
 from gcs.web.flight import LINK_LOST_AFTER_S, FlightService
 from gcs.web.telemetry import Subscriber, TelemetryHub
 

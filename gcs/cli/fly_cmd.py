@@ -29,8 +29,8 @@ from pathlib import Path
 from typing import Any
 
 from gcs.cli.output import Progress, emit_json
-from gcs.offboard.guards import SafetyLimits
-from gcs.offboard.guidance_loop import GuidanceConfig, YawPolicy
+from gcs.offboard.guidance.guards import SafetyLimits
+from gcs.offboard.guidance.guidance_loop import GuidanceConfig, YawPolicy
 from gcs.offboard.link_budget import (
     ATTITUDE_RATE_SETPOINT_MESSAGE,
     frame_bytes,
@@ -44,15 +44,7 @@ from gcs.offboard.runner import (
     limits_from_mission,
 )
 from gcs.offboard.vehicle import Vehicle
-from gcs.sim_launcher import (
-    SimLaunchError,
-    SimProcess,
-    free_udp_port,  # noqa: F401 - re-exported, see SimBridgeChild
-)
-
-# TRANSITIONAL: the launcher's names as this module exported them (tests/test_fly_mavlink.py,
-# tests/test_geometric_rate.py and bench/ import them from here); import gcs.sim_launcher.
-SimBridgeChild = SimProcess
+from gcs.sim_launcher import SimLaunchError, SimProcess
 
 log = logging.getLogger(__name__)
 
@@ -303,8 +295,8 @@ def attitude_rate_controller(vehicle: str, gains_path: Path | None = None) -> An
     from airframe.params import ParamError, default_param_path, load_vehicle_params
     from airframe.spec import load_vehicle_spec
     from gcs.offboard.controllers.attitude_rate import GeometricRateController
-    from gcs.offboard.gains import gains_for_vehicle
-    from gcs.offboard.thrust_model import ThrustModel
+    from gcs.offboard.controllers.gains import gains_for_vehicle
+    from gcs.offboard.controllers.thrust_model import ThrustModel
 
     spec = load_vehicle_spec(vehicle)
     gains = gains_for_vehicle(vehicle, gains_path)

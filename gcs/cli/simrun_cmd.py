@@ -19,7 +19,7 @@ from gcs.cli.output import Progress, emit_json
 from gcs.mission.io import load_mission
 from gcs.mission.validation import MissionError
 from gcs.offboard.controllers.registry import GEOMETRIC as GEOMETRIC_CONTROLLERS
-from gcs.offboard.inprocess import CONTROLLERS, InProcessFlightError, fly_mission
+from gcs.offboard.controllers.registry import IN_PROCESS as CONTROLLERS
 
 VELOCITY_GUIDANCE_HZ = 50.0
 GEOMETRIC_GUIDANCE_HZ = 100.0
@@ -172,7 +172,8 @@ def _print_text(args: argparse.Namespace, mission: Any, result: Any, gains: str 
 def cmd_sim_run(args: argparse.Namespace) -> int:
     """Handler of `gcs sim-run`."""
     from airframe.spec import VehicleSpecError
-    from gcs.offboard.gains import GainsError, gains_for_vehicle
+    from gcs.offboard.controllers.gains import GainsError, gains_for_vehicle
+    from gcs.offboard.inprocess import InProcessFlightError, fly_mission  # loads the simulator
     from sim_bridge.jsbsim_model import ModelMismatchError
     from sim_bridge.world import World, WorldError, load_world
 

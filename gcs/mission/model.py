@@ -49,10 +49,6 @@ from pydantic import (
 
 SCHEMA_ID = "streamline.mission/1"
 
-# TRANSITIONAL: validation context key that once skipped the whole-mission checks in a model
-# validator. Mission.model_validate never runs them now, so the key has no effect; it stays
-# only while tests elsewhere still pass it (remove with them).
-SKIP_MISSION_CHECKS = "skip_mission_checks"
 
 
 def _finite(value: float) -> float:

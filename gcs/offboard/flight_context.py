@@ -16,7 +16,7 @@ from dataclasses import dataclass, field, replace
 
 from contract.telemetry import VehicleSnapshot
 from gcs.mission.geometry import CompiledPath
-from gcs.offboard.guidance_loop import ControlKind, GuidanceLoop
+from gcs.offboard.guidance.guidance_loop import ControlKind, GuidanceLoop
 from gcs.offboard.runner_config import RunnerConfig
 from gcs.offboard.runner_status import RunnerPhase, RunnerStatus
 from gcs.offboard.vehicle import Vehicle

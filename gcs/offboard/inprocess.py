@@ -57,16 +57,16 @@ from gcs.mission.geometry import CompiledPath, compile_path
 from gcs.mission.model import Mission
 from gcs.mission.sequencer import Sequencer, SequencerConfig
 from gcs.offboard.controllers.base import ControlKind, Controller, ControlRequest
+from gcs.offboard.controllers.gains import GeometricGains, preset_gains
 from gcs.offboard.controllers.registry import (
     GEOMETRIC,
     IN_PROCESS,
     ControllerOptions,
     make_controller,
 )
-from gcs.offboard.gains import GeometricGains, preset_gains
-from gcs.offboard.guards import SafetyLimits
+from gcs.offboard.guidance.guards import SafetyLimits
+from sim_bridge.control.flight_tasks import Hold, Land, Takeoff
 from sim_bridge.core import SimCore, SimEvent
-from sim_bridge.flight_tasks import Hold, Land, Takeoff
 from sim_bridge.world import Cylinder, World
 
 CONTROLLERS = IN_PROCESS

@@ -19,7 +19,7 @@ import math
 
 from contract.modes import FlightMode, LandedState
 from gcs.offboard.flight_context import FlightContext
-from gcs.offboard.guidance_loop import Action, Decision, Phase
+from gcs.offboard.guidance.guidance_loop import Action, Decision, Phase
 from gcs.offboard.outcome import FlightEnd, FlightOutcome
 from gcs.offboard.runner_status import RunnerPhase
 from gcs.offboard.vehicle import VehicleError

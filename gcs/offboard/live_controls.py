@@ -13,7 +13,7 @@ the operator's decision, carried out by the link-loss handling. Speeds [m/s], ra
 from __future__ import annotations
 
 from gcs.offboard.flight_context import FlightContext
-from gcs.offboard.guidance_loop import ControlKind, ControlRequest, GuidanceLoop
+from gcs.offboard.guidance.guidance_loop import ControlKind, ControlRequest, GuidanceLoop
 from gcs.offboard.runner_status import RunnerPhase
 
 

@@ -14,7 +14,7 @@ from dataclasses import replace
 from contract.modes import FlightMode, LandedState
 from contract.setpoints import PositionSetpoint
 from gcs.offboard.flight_context import FlightContext
-from gcs.offboard.guidance_loop import Action, ControlKind, Decision
+from gcs.offboard.guidance.guidance_loop import Action, ControlKind, Decision
 from gcs.offboard.outcome import FlightEnd, FlightOutcome
 from gcs.offboard.runner_status import RunnerPhase
 from gcs.offboard.vehicle import VehicleError

@@ -21,8 +21,8 @@ from contract.telemetry import VehicleSnapshot
 from gcs.mission.geometry import CompiledPath, compile_path
 from gcs.mission.model import Mission
 from gcs.offboard.flight_context import FlightContext
-from gcs.offboard.guards import CircleFence, PolygonFence, SafetyLimits, check_point
-from gcs.offboard.guidance_loop import (
+from gcs.offboard.guidance.guards import CircleFence, PolygonFence, SafetyLimits, check_point
+from gcs.offboard.guidance.guidance_loop import (
     Controller,
     GuidanceConfig,
     GuidanceLoop,
@@ -139,7 +139,7 @@ def build_guidance_loop(
     if ctl == "velocity":
         controller: Controller = VelocityController()
     elif ctl == "trajectory":
-        from gcs.offboard.trajectory import TimedReference
+        from gcs.offboard.controllers.timed_reference import TimedReference
 
         nominal = float(mission.defaults.speed)
         controller = TrajectoryController(TimedReference(path), nominal)

@@ -58,8 +58,8 @@ from contract.telemetry import VehicleSnapshot
 from gcs.mission.geometry import CompiledPath
 from gcs.mission.model import Mission
 from gcs.offboard.flight_context import FlightContext
-from gcs.offboard.guards import SafetyLimits
-from gcs.offboard.guidance_loop import Action, Decision, GuidanceLoop, Transit
+from gcs.offboard.guidance.guards import SafetyLimits
+from gcs.offboard.guidance.guidance_loop import Action, Decision, GuidanceLoop, Transit
 from gcs.offboard.link_loss import handle_link_loss
 from gcs.offboard.live_controls import LinkLostError, LiveControls
 from gcs.offboard.outcome import FlightEnd, FlightOutcome

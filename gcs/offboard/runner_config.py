@@ -14,8 +14,8 @@ from typing import Any
 from contract.telemetry import LINK_LOST_AFTER_S as DEFAULT_LINK_LOST_AFTER_S
 from gcs.mission.geometry import CompiledPath
 from gcs.mission.model import Mission
-from gcs.offboard.guards import SafetyLimits
-from gcs.offboard.guidance_loop import Controller, GuidanceConfig, YawPolicy
+from gcs.offboard.guidance.guards import SafetyLimits
+from gcs.offboard.guidance.guidance_loop import Controller, GuidanceConfig, YawPolicy
 
 AFTER_LINK_RESTORED = ("wait", "resume", "hold", "land", "rtl")
 """What ``RunnerConfig.after_link_restored`` may say."""

@@ -7,7 +7,7 @@ import enum
 from dataclasses import dataclass
 
 from contract.modes import FlightMode
-from gcs.offboard.guidance_loop import Decision
+from gcs.offboard.guidance.guidance_loop import Decision
 
 
 class RunnerPhase(enum.StrEnum):

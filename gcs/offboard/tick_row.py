@@ -17,7 +17,7 @@ import numpy as np
 from contract.setpoints import PositionSetpoint, RateSetpoint, VelocitySetpoint
 from contract.telemetry import VehicleSnapshot
 from gcs.mission.geometry import CompiledPath
-from gcs.offboard.guidance_loop import Decision, Phase
+from gcs.offboard.guidance.guidance_loop import Decision, Phase
 from gcs.offboard.record import TickRecord
 from gcs.offboard.runner_status import RunnerPhase, RunnerStatus
 

@@ -1,4 +1,4 @@
-"""The Vehicle protocol the mission runner flies, its telemetry snapshot and its clock.
+"""The Vehicle protocol the mission runner flies, its clock and its errors.
 
 Everything here is plain data and typing: no MAVSDK, no simulator. Two implementations exist:
 ``gcs.offboard.mavsdk_vehicle.MavsdkVehicle`` (a real or simulated autopilot over MAVLink) and
@@ -7,8 +7,8 @@ Everything here is plain data and typing: no MAVSDK, no simulator. Two implement
 Frames and units: local NED metres and m/s relative to the autopilot's local origin; yaw in
 radians, 0 = north, clockwise positive. Times are seconds on the vehicle's ``clock``.
 
-Setpoints, modes and the telemetry snapshot are the shared contract (``contract``); they are
-re-exported here only while the rooms move onto ``contract`` directly.
+Setpoints (``contract.setpoints``), flight modes (``contract.modes``) and the telemetry snapshot
+(``contract.telemetry``) are the shared contract with the aircraft side.
 """
 
 from __future__ import annotations
@@ -16,44 +16,8 @@ from __future__ import annotations
 from collections.abc import Callable
 from typing import Protocol, runtime_checkable
 
-from contract.modes import FlightMode, LandedState
-from contract.setpoints import (
-    PositionSetpoint,
-    RateSetpoint,
-    Setpoint,
-    Vec3,
-    VelocitySetpoint,
-    setpoint_kind,
-)
-from contract.telemetry import (
-    LINK_LOST_AFTER_S,
-    Battery,
-    Health,
-    StatusMessage,
-    VehicleSnapshot,
-    link_lost_refusal,
-)
-
-__all__ = [
-    "LINK_LOST_AFTER_S",
-    "Battery",
-    "Clock",
-    "FlightMode",
-    "Health",
-    "LandedState",
-    "PositionSetpoint",
-    "RateSetpoint",
-    "Setpoint",
-    "StatusMessage",
-    "Vec3",
-    "Vehicle",
-    "VehicleConnectError",
-    "VehicleError",
-    "VehicleSnapshot",
-    "VelocitySetpoint",
-    "link_lost_refusal",
-    "setpoint_kind",
-]
+from contract.setpoints import Setpoint
+from contract.telemetry import VehicleSnapshot
 
 
 # ---------------------------------------------------------------------------------------------

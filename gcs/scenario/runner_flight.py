@@ -21,7 +21,7 @@ from collections.abc import Callable
 from typing import Any, Protocol
 
 from contract.setpoints import PositionSetpoint, VelocitySetpoint
-from gcs.offboard.guidance_loop import Phase
+from gcs.offboard.guidance.guidance_loop import Phase
 from gcs.offboard.outcome import FlightOutcome
 from gcs.offboard.runner import MissionRunner, RunnerConfig, RunnerStatus
 from gcs.offboard.vehicle import Vehicle

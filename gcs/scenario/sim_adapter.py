@@ -29,8 +29,14 @@ from contract.setpoints import Setpoint
 from contract.so3 import quat_to_rot, yaw_of
 from gcs.mission.geometry import compile_path
 from gcs.mission.sequencer import Sequencer
-from gcs.offboard.guards import SafetyLimits
-from gcs.offboard.guidance_loop import Action, ControlKind, GuidanceConfig, GuidanceLoop, Phase
+from gcs.offboard.guidance.guards import SafetyLimits
+from gcs.offboard.guidance.guidance_loop import (
+    Action,
+    ControlKind,
+    GuidanceConfig,
+    GuidanceLoop,
+    Phase,
+)
 from gcs.offboard.inprocess import (
     GUIDANCE_HZ,
     InProcessFlightError,
@@ -61,7 +67,7 @@ __all__ = [
 ]
 
 GEOMETRIC_HZ = GUIDANCE_HZ  # SimCore's outer-loop rate (100 Hz)
-SETTLE_POS_M = 0.15  # the runner's transit tolerance (gcs.offboard.guidance_loop.Transit)
+SETTLE_POS_M = 0.15  # the runner's transit tolerance (gcs.offboard.guidance.guidance_loop.Transit)
 SETTLE_VEL_M_S = 0.1
 
 ProgressFn = Callable[[float, str], None]

@@ -10,8 +10,8 @@ simulation seconds (``core.t_s``).
 from __future__ import annotations
 
 from contract.modes import FlightMode
-from sim_bridge import flight_tasks
 from sim_bridge.autopilot.outcomes import ACCEPTED, CommandOutcome, Severity
+from sim_bridge.control import flight_tasks
 
 
 class Arming:

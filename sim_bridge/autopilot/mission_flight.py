@@ -18,7 +18,6 @@ import numpy as np
 from contract.geodetic import geodetic_to_ned
 from contract.modes import FlightMode
 from contract.setpoints import PositionSetpoint
-from sim_bridge import flight_tasks
 from sim_bridge.autopilot.mission_items import (
     AMSL_FRAMES,
     DO_CHANGE_SPEED,
@@ -36,6 +35,7 @@ from sim_bridge.autopilot.mission_items import (
     validate_mission,
 )
 from sim_bridge.autopilot.outcomes import ACCEPTED, CommandOutcome, Severity
+from sim_bridge.control import flight_tasks
 
 
 def _finite_or_none(x: float) -> float | None:

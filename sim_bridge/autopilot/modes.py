@@ -46,12 +46,12 @@ from contract.geodetic import GeodeticOrigin, ned_to_geodetic
 from contract.modes import FlightMode, LandedState
 from contract.setpoints import Setpoint
 from contract.state import VehicleState
-from sim_bridge import flight_tasks
 from sim_bridge.autopilot.arming import Arming
 from sim_bridge.autopilot.failsafes import Failsafes
 from sim_bridge.autopilot.mission_flight import MissionFlight
 from sim_bridge.autopilot.offboard import Offboard
 from sim_bridge.autopilot.outcomes import ACCEPTED, CommandOutcome, CommandResult, Severity
+from sim_bridge.control import flight_tasks
 
 STICK_MODES = frozenset(
     {

@@ -1,6 +1,6 @@
 """PX4 AttitudeControlTest.cpp (src/modules/mc_att_control/AttitudeControl/), translated case
 by case (gains, rate limits, reference-model frequency 10 Hz, 250 Hz setpoints, 500 settling
-steps, expected values and tolerances), run on sim_bridge.attitude_control.
+steps, expected values and tolerances), run on sim_bridge.control.attitude_control.
 
 Version: PX4/PX4-Autopilot commit 0971c7e4 as stored (the form with the attitude reference
 model and feed-forward; 18 cases). Whether release/1.17 already carries the reference model
@@ -14,7 +14,7 @@ import math
 import pytest
 from px4_expect import euler, f32, mat_eq, near
 
-from sim_bridge.attitude_control import AttitudeControl, qexp, qmul
+from sim_bridge.control.attitude_control import AttitudeControl, qexp, qmul
 
 K_DT = 0.004  # 250 Hz setpoints
 K_SETTLE_STEPS = 500

@@ -1,6 +1,6 @@
 """PX4 ControlAllocationPseudoInverseTest.cpp (src/modules/control_allocator/
 ControlAllocation/), translated: a zero 6 x 16 effectiveness matrix and a zero setpoint give
-zero actuators and zero allocated control; run on sim_bridge.allocation. Version:
+zero actuators and zero allocated control; run on sim_bridge.control.allocation. Version:
 PX4/PX4-Autopilot commit 17946d22 as stored (one case)."""
 
 from __future__ import annotations
@@ -8,7 +8,7 @@ from __future__ import annotations
 import numpy as np
 from px4_expect import mat_eq
 
-from sim_bridge.allocation import ControlAllocationPseudoInverse
+from sim_bridge.control.allocation import ControlAllocationPseudoInverse
 
 
 def test_AllZeroCase():

@@ -2,7 +2,7 @@
 ControlAllocation/), translated case by case: PX4's "standard" quad (rotors at (+-1, +-1),
 axis -z, thrust coefficient 1, moment ratio +-0.05) in a 16-actuator effectiveness matrix
 without normalisation, airmode disabled (PX4's default), thrust reduction on or off, same
-setpoints and expected actuator values within PX4's 1e-4; run on sim_bridge.allocation.
+setpoints and expected actuator values within PX4's 1e-4; run on sim_bridge.control.allocation.
 Version: PX4/PX4-Autopilot commit 43d22773 as stored (14 cases)."""
 
 from __future__ import annotations
@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from sim_bridge.allocation import (
+from sim_bridge.control.allocation import (
     MINIMUM_YAW_MARGIN,
     PITCH,
     ROLL,

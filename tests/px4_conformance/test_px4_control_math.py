@@ -1,5 +1,5 @@
 """PX4 ControlMathTest.cpp (src/modules/mc_pos_control/PositionControl/), translated case by
-case: same inputs, expected values and tolerances, run on sim_bridge.control_math.
+case: same inputs, expected values and tolerances, run on sim_bridge.control.control_math.
 
 Read from PX4/PX4-Autopilot at commit 1a0ba92f (the one stored version of the file's nine
 cases; the cases are unchanged across the stored history of the test)."""
@@ -10,7 +10,7 @@ import math
 
 from px4_expect import euler, float_eq, mat_eq, near
 
-from sim_bridge.control_math import (
+from sim_bridge.control.control_math import (
     add_if_not_nan,
     constrain_xy,
     cross_sphere_line,

@@ -1,6 +1,6 @@
 """PX4 gain_compression_test.cpp (src/lib/rate_control/), translated case by case (gain
 minimum, filter cut-offs and sample rates, inputs, bounds), run on
-sim_bridge.rate_control.GainCompression. Version: PX4/PX4-Autopilot commit 0c5c0261, the
+sim_bridge.control.rate_control.GainCompression. Version: PX4/PX4-Autopilot commit 0c5c0261, the
 one stored version of the test."""
 
 from __future__ import annotations
@@ -9,7 +9,7 @@ import math
 
 from px4_expect import float_eq, near
 
-from sim_bridge.rate_control import GainCompression
+from sim_bridge.control.rate_control import GainCompression
 
 
 def test_ResetStartsAtUnity():

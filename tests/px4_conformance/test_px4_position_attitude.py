@@ -8,8 +8,8 @@ from __future__ import annotations
 import pytest
 from px4_expect import float_eq
 
-from sim_bridge.attitude_control import AttitudeControl
-from sim_bridge.control_math import thrust_to_attitude
+from sim_bridge.control.attitude_control import AttitudeControl
+from sim_bridge.control.control_math import thrust_to_attitude
 
 SKIP_REASON = (
     "not built by PX4 (no stored CMakeLists adds it as a gtest) and sets the gains without "

@@ -1,7 +1,7 @@
 """PX4 PositionControlTest.cpp (src/modules/mc_pos_control/PositionControl/), translated case
 by case: same parameters (position P 1, velocity P/I/D 20, velocity limits 1 m/s, thrust
 0.1..0.9, horizontal margin 0.3, tilt 1 rad, hover 0.5, dt 0.1 s), inputs, expected values
-and tolerances, run on sim_bridge.position_control.
+and tolerances, run on sim_bridge.control.position_control.
 
 Version: the trajectory_setpoint form of the file (attitude read back as Euler angles of
 q_d, IntegratorWindupWithInvalidSetpoint present); its expectations equal those of the stored
@@ -14,7 +14,7 @@ import math
 import pytest
 from px4_expect import dcm_z, euler, f32_eq, float_eq, mat_eq
 
-from sim_bridge.position_control import (
+from sim_bridge.control.position_control import (
     ControlStates,
     PositionControl,
     TrajectorySetpoint,

@@ -1,11 +1,11 @@
 """PX4 rate_control_test.cpp (src/lib/rate_control/), translated: run on
-sim_bridge.rate_control. Version: PX4/PX4-Autopilot commit 1bbd1168 as stored (one case)."""
+sim_bridge.control.rate_control. Version: PX4/PX4-Autopilot commit 1bbd1168 as stored (one case)."""
 
 from __future__ import annotations
 
 from px4_expect import mat_eq
 
-from sim_bridge.rate_control import RateControl
+from sim_bridge.control.rate_control import RateControl
 
 
 def test_AllZeroCase():

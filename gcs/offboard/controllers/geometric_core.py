@@ -8,7 +8,7 @@ PX4's rate loop, ``attitude_rate``) run the same step here:
 2. the commanded velocity V [m/s NED] through the velocity guards first (``limits``; the
    loop's setpoint guards pass rate and thrust + moment setpoints unchanged);
 3. the feed-forward acceleration [m/s^2 NED], the one place it is assembled: the field's own
-   rate of change (gcs.offboard.field_feedforward.field_feedforward_ned_m_s2, only while V
+   rate of change (controllers.field_feedforward.field_feedforward_ned_m_s2, only while V
    is the field's velocity: not in the finish hover, and not once the guards changed V
    unless ``field_ff_when_guarded``) plus the airframe drag at V
    (drag_feedforward_ned_m_s2);
@@ -25,11 +25,14 @@ from contract.so3 import quat_to_rot
 from contract.telemetry import VehicleSnapshot
 from gcs.mission.geometry import CompiledPath
 from gcs.offboard.controllers.base import GuidanceLike, tuple3
-from gcs.offboard.field_feedforward import drag_feedforward_ned_m_s2, field_feedforward_ned_m_s2
-from gcs.offboard.gains import GeometricGains, preset_gains
-from gcs.offboard.geometric import GeometricOutput, GeometricVelocityController
-from gcs.offboard.guards import SafetyLimits, guard_velocity
-from gcs.offboard.thrust_model import ThrustModel
+from gcs.offboard.controllers.field_feedforward import (
+    drag_feedforward_ned_m_s2,
+    field_feedforward_ned_m_s2,
+)
+from gcs.offboard.controllers.gains import GeometricGains, preset_gains
+from gcs.offboard.controllers.geometric import GeometricOutput, GeometricVelocityController
+from gcs.offboard.controllers.thrust_model import ThrustModel
+from gcs.offboard.guidance.guards import SafetyLimits, guard_velocity
 
 DEFAULT_DT_S = 0.01
 

@@ -24,10 +24,10 @@ from gcs.offboard.controllers.base import (
     tuple3,
     vec3,
 )
+from gcs.offboard.controllers.gains import GeometricGains
 from gcs.offboard.controllers.geometric_core import GeometricStep
-from gcs.offboard.gains import GeometricGains
-from gcs.offboard.guards import SafetyLimits
-from gcs.offboard.thrust_model import ThrustModel
+from gcs.offboard.controllers.thrust_model import ThrustModel
+from gcs.offboard.guidance.guards import SafetyLimits
 
 
 class GeometricThrustMomentController:

@@ -18,13 +18,13 @@ from gcs.mission.geometry import CompiledPath
 from gcs.mission.model import Mission
 from gcs.offboard.controllers.attitude_rate import GeometricRateController
 from gcs.offboard.controllers.base import Controller
+from gcs.offboard.controllers.gains import GeometricGains
 from gcs.offboard.controllers.geometric_fm import GeometricThrustMomentController
+from gcs.offboard.controllers.thrust_model import ThrustModel
+from gcs.offboard.controllers.timed_reference import TimedReference
 from gcs.offboard.controllers.trajectory import TrajectoryController
 from gcs.offboard.controllers.velocity import VelocityController
-from gcs.offboard.gains import GeometricGains
-from gcs.offboard.guards import SafetyLimits
-from gcs.offboard.thrust_model import ThrustModel
-from gcs.offboard.trajectory import TimedReference
+from gcs.offboard.guidance.guards import SafetyLimits
 
 
 class UnknownControllerError(ValueError):

@@ -1,7 +1,7 @@
 """Trajectory-tracking baseline (pure): the thesis's comparison controller.
 
 Streams ``PositionSetpoint(pos [m NED], vel [m/s NED], acc [m/s^2 NED], yaw [rad])`` from a
-reference moving along the path in time (gcs.offboard.trajectory.TimedReference), whatever
+reference moving along the path in time (controllers.timed_reference.TimedReference), whatever
 the vehicle does (that is the point of the comparison). The reference time tau advances at
 ``rate`` x real time: live controls change the rate (pause -> 0, resume -> 1, reverse ->
 -rate, set-speed -> v / nominal speed) through a linear ramp, and the velocity /
@@ -28,7 +28,7 @@ from gcs.offboard.controllers.base import (
 
 
 class ReferenceLike(Protocol):
-    """One sample of a time-parameterised reference (gcs.offboard.trajectory.Reference)."""
+    """One sample of a time-parameterised reference (timed_reference.Reference)."""
 
     pos_ned_m: Any
     vel_ned_m_s: Any
@@ -38,7 +38,7 @@ class ReferenceLike(Protocol):
 
 
 class TimedReferenceLike(Protocol):
-    """gcs.offboard.trajectory.TimedReference: ``at(t_s)`` along the path from t = 0."""
+    """timed_reference.TimedReference: ``at(t_s)`` along the path from t = 0."""
 
     def at(self, t_s: float) -> ReferenceLike: ...
 

@@ -1,5 +1,5 @@
 """The guidance loop's value types (pure): actions, yaw policy, phases, events, the per-tick
-decision and the loop's tuning (gcs.offboard.guidance_loop re-exports them).
+decision and the loop's tuning (gcs.offboard.guidance.guidance_loop re-exports them).
 
 Times [s] on the caller's clock, local NED metres and m/s, yaw radians.
 """

@@ -25,7 +25,7 @@ loop.
 
 Frames: local NED metres, m/s; yaw radians (0 north, clockwise). Times: seconds on the caller's
 clock. No I/O, no asyncio: drivers (gcs.offboard.runner, gcs.scenario.sim_adapter) call it.
-The value types live in gcs.offboard.loop_types, the transit in gcs.offboard.transit, the
+The value types live in guidance.loop_types, the transit in guidance.transit, the
 controllers in gcs.offboard.controllers; this module re-exports their names.
 """
 
@@ -52,8 +52,8 @@ from gcs.offboard.controllers.base import (
 )
 from gcs.offboard.controllers.trajectory import TrajectoryController
 from gcs.offboard.controllers.velocity import VelocityController
-from gcs.offboard.guards import SafetyLimits, guard_setpoint, telemetry_staleness
-from gcs.offboard.loop_types import (
+from gcs.offboard.guidance.guards import SafetyLimits, guard_setpoint, telemetry_staleness
+from gcs.offboard.guidance.loop_types import (
     Action,
     Decision,
     GuidanceConfig,
@@ -61,7 +61,7 @@ from gcs.offboard.loop_types import (
     Phase,
     YawPolicy,
 )
-from gcs.offboard.transit import Transit
+from gcs.offboard.guidance.transit import Transit
 
 __all__ = [
     "Action",

@@ -28,7 +28,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-from sim_bridge.control_math import constrain_xy, limit_tilt, thrust_to_attitude
+from sim_bridge.control.control_math import constrain_xy, limit_tilt, thrust_to_attitude
 
 GRAVITY_M_S2 = 9.80665
 NAN = float("nan")

@@ -18,7 +18,7 @@ Per step (dt_s):
           - J (hat(Omega) R^T R_d Omega_d - R^T R_d dOmega_d/dt)
 with K_x = diag(k_x, k_x, k_xz): xy gains on body x/y (roll/pitch), z gains on body z (yaw)
 for the rotational terms. a_ff is an optional feed-forward acceleration (the velocity field's
-own rate of change along the motion, gcs.offboard.field_feedforward, and optionally the
+own rate of change along the motion, gcs.offboard.controllers.field_feedforward, and optionally the
 acceleration that cancels the airframe drag at v_d); the thesis omits it (a_ff = 0).
 
 Desired attitude: R_d tilts the level, yaw_d-headed frame by the shortest rotation that takes
@@ -63,8 +63,8 @@ from contract.so3 import (
     vee,
     yaw_of,
 )
-from gcs.offboard.gains import GeometricGains
-from gcs.offboard.thrust_model import ThrustModel
+from gcs.offboard.controllers.gains import GeometricGains
+from gcs.offboard.controllers.thrust_model import ThrustModel
 
 E3 = np.array([0.0, 0.0, 1.0])
 _EYE3 = np.eye(3)

@@ -37,10 +37,10 @@ from dataclasses import dataclass
 from airframe.param_meta import PARAM_META
 from airframe.params import ParamSet
 from contract.frames import Quat, Vec, attitude_from_body_z
-from sim_bridge.attitude_control import attitude_p_rates
-from sim_bridge.control_math import constrain_xy
-from sim_bridge.mixer import HexaMixer
-from sim_bridge.position_control import (
+from sim_bridge.control.attitude_control import attitude_p_rates
+from sim_bridge.control.control_math import constrain_xy
+from sim_bridge.control.mixer import HexaMixer
+from sim_bridge.control.position_control import (
     PositionControl,
     TrajectorySetpoint,
     failsafe_setpoint,

@@ -18,7 +18,7 @@ sqrt(n_nonzero / 2)), yaw is scaled by its largest allocation entry; collective 
 every rotor at full thrust. `torque_scale_nm` gives the physical moment of a unit normalised
 torque, so a rate controller with PX4 gains sees the same loop gain as on PX4.
 
-Desaturation is PX4's sequential desaturation (`sim_bridge.allocation`): with MC_AIRMODE 0
+Desaturation is PX4's sequential desaturation (`sim_bridge.control.allocation`): with MC_AIRMODE 0
 (PX4's default) the collective is only ever reduced, roll then pitch are shifted along their
 own columns to fit, yaw is added with a 15 % yaw margin above full thrust and shifted to fit,
 and the collective is reduced again so yaw keeps authority at full thrust; airmode 1/2 let the
@@ -37,7 +37,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from airframe.spec import Rotor, VehicleSpec
-from sim_bridge.allocation import sequential_mix
+from sim_bridge.control.allocation import sequential_mix
 
 
 @dataclass(frozen=True, slots=True)
