@@ -17,6 +17,8 @@ from __future__ import annotations
 
 import math
 
+from contract.frames import quat_from_dcm_columns
+
 Vec = tuple[float, float, float]
 Quat = tuple[float, float, float, float]
 
@@ -66,29 +68,6 @@ def limit_tilt(body_z: Vec, ref_z: Vec, max_angle_rad: float) -> Vec:
     return (c * ref_z[0] + s * rx, c * ref_z[1] + s * ry, c * ref_z[2] + s * rz)
 
 
-def quat_from_columns(bx: Vec, by: Vec, bz: Vec) -> Quat:
-    """Quaternion of the rotation matrix with columns bx, by, bz (Shepperd's method)."""
-    m00, m10, m20 = bx
-    m01, m11, m21 = by
-    m02, m12, m22 = bz
-    tr = m00 + m11 + m22
-    if tr > 0.0:
-        s = math.sqrt(tr + 1.0) * 2.0
-        q = (0.25 * s, (m21 - m12) / s, (m02 - m20) / s, (m10 - m01) / s)
-    elif m00 > m11 and m00 > m22:
-        s = math.sqrt(1.0 + m00 - m11 - m22) * 2.0
-        q = ((m21 - m12) / s, 0.25 * s, (m01 + m10) / s, (m02 + m20) / s)
-    elif m11 > m22:
-        s = math.sqrt(1.0 + m11 - m00 - m22) * 2.0
-        q = ((m02 - m20) / s, (m01 + m10) / s, 0.25 * s, (m12 + m21) / s)
-    else:
-        s = math.sqrt(1.0 + m22 - m00 - m11) * 2.0
-        q = ((m10 - m01) / s, (m02 + m20) / s, (m12 + m21) / s, 0.25 * s)
-    if q[0] < 0.0:
-        q = (-q[0], -q[1], -q[2], -q[3])
-    return q
-
-
 def body_z_to_attitude(body_z: Vec, yaw_rad: float) -> Quat:
     """Attitude (w, x, y, z) whose body z axis points along body_z (NED, any length) with the
     heading yaw_rad; a zero vector gives level."""
@@ -106,7 +85,7 @@ def body_z_to_attitude(body_z: Vec, yaw_rad: float) -> Quat:
     nx = _norm(x)
     x = (x[0] / nx, x[1] / nx, x[2] / nx)
     y = _cross(z, x)
-    return quat_from_columns(x, y, z)
+    return quat_from_dcm_columns(x, y, z)
 
 
 def thrust_to_attitude(thrust_ned: Vec, yaw_rad: float) -> tuple[Quat, Vec]:

@@ -13,6 +13,7 @@ in-process (f, M) one.
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 
@@ -22,60 +23,29 @@ from contract.telemetry import VehicleSnapshot
 from gcs.mission.geometry import CompiledPath
 from gcs.mission.model import Mission
 from gcs.offboard.controllers.base import (
-    ControlRequest,
     GuidanceLike,
     OutputLimits,
     tuple3,
-    vec3,
 )
 from gcs.offboard.controllers.gains import GeometricGains
-from gcs.offboard.controllers.geometric import GeometricOutput
-from gcs.offboard.controllers.geometric_core import AttitudeRateTelemetryError, GeometricStep
+from gcs.offboard.controllers.geometric_core import AttitudeRateTelemetryError, GeometricPlugin
 from gcs.offboard.controllers.thrust_model import ThrustModel
 from gcs.offboard.guidance.guards import SafetyLimits
 
 __all__ = ["AttitudeRateTelemetryError", "GeometricRateController", "attitude_rate_factory"]
 
 
-class GeometricRateController:
+class GeometricRateController(GeometricPlugin):
     """Controller protocol: V -> body rates + thrust (arguments as GeometricStep's)."""
 
     name = "attitude-rate"
     kind = "rate"
     in_process_only = False
 
-    def __init__(
-        self,
-        path: CompiledPath | None,
-        spec: VehicleSpec,
-        gains: GeometricGains | None = None,
-        thrust_model: ThrustModel | None = None,
-        limits: SafetyLimits | None = None,
-        field_feed_forward: bool = True,
-        drag_feed_forward: bool = True,
-    ) -> None:
-        self.geo = GeometricStep(path, spec, gains, thrust_model, limits, field_feed_forward,
-                                 drag_feed_forward)  # fmt: skip
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
         self.thrust_model = self.geo.thrust_model
         self.ctrl = self.geo.ctrl
-
-    @property
-    def last_output(self) -> GeometricOutput | None:
-        """The last eq. 3.5 step (errors, desired attitude, ...)."""
-        return self.geo.last_output
-
-    @property
-    def tracked_vel_ned_m_s(self) -> tuple[float, float, float] | None:
-        """The velocity [m/s NED] the last tick tracked (after the velocity guards)."""
-        return self.geo.tracked_vel_ned_m_s
-
-    def reset(self) -> None:
-        """Zero the integrators and the Omega_d estimate."""
-        self.geo.reset()
-
-    def start(self, t_s: float, snap: VehicleSnapshot) -> None:
-        """Path following begins: reset."""
-        self.geo.reset()
 
     def control(
         self,
@@ -89,18 +59,6 @@ class GeometricRateController:
         out = self.geo.step(t_s, snap, guidance, vel_cmd_ned_m_s, yaw_rad)
         thrust = out.thrust_norm if out.thrust_norm is not None else 0.0
         return RateSetpoint(tuple3(out.rates_sp_frd_rad_s), float(thrust))
-
-    def live(self, t_s: float, request: ControlRequest) -> None:
-        """Live controls act through the sequencer (the feed-forward follows its ramps)."""
-        return None
-
-    def finished(self, t_s: float, guidance: GuidanceLike) -> bool:
-        """Done when the sequencer has completed the mission."""
-        return bool(guidance.complete)
-
-    def hold_point(self, t_s: float, guidance: GuidanceLike) -> np.ndarray:
-        """Hover at the last reference point x*."""
-        return vec3(guidance.x_star)
 
     def output_limits(self) -> OutputLimits:
         """Body rates within eq. 3.5's bound (GeometricStep.rate_bound_rad_s), thrust in

@@ -141,6 +141,24 @@ class Controller(Protocol):
         ...
 
 
+class FollowsSequencer:
+    """Defaults for a controller that follows the sequencer's V: live controls act through
+    the sequencer (nothing to follow here), the path is done when the sequencer says so, and
+    the vehicle then hovers at the last reference point x*."""
+
+    def live(self, t_s: float, request: ControlRequest) -> None:
+        """Live controls act through the sequencer's V: nothing to do."""
+        return None
+
+    def finished(self, t_s: float, guidance: GuidanceLike) -> bool:
+        """Done when the sequencer has completed the mission."""
+        return bool(guidance.complete)
+
+    def hold_point(self, t_s: float, guidance: GuidanceLike) -> np.ndarray:
+        """Hover at the last reference point x* [m NED]."""
+        return vec3(guidance.x_star)
+
+
 def vec3(x: Any) -> np.ndarray:
     """A float array of shape (3,)."""
     return np.asarray(x, dtype=float).reshape(3)

@@ -24,7 +24,7 @@ from airframe.spec import VehicleSpec
 from contract.so3 import quat_to_rot
 from contract.telemetry import VehicleSnapshot
 from gcs.mission.geometry import CompiledPath
-from gcs.offboard.controllers.base import GuidanceLike, tuple3
+from gcs.offboard.controllers.base import FollowsSequencer, GuidanceLike, tuple3
 from gcs.offboard.controllers.field_feedforward import (
     drag_feedforward_ned_m_s2,
     field_feedforward_ned_m_s2,
@@ -151,3 +151,41 @@ class GeometricStep:
         roll_pitch = (g.k_R + g.k_RI * g.i_R_max_rad_s) / g.k_Omega
         yaw = (g.k_Rz + g.k_RIz * g.i_Rz_max_rad_s) / g.k_Omegaz
         return float(g.omega_d_max_rad_s + max(roll_pitch, yaw))
+
+
+class GeometricPlugin(FollowsSequencer):
+    """What both eq. 3.5 plug-ins share: one GeometricStep (constructor arguments as
+    GeometricStep's), reset and start, and the velocity the last tick tracked. Subclasses
+    turn the step's output into their setpoint kind (``control``) and declare their limits."""
+
+    def __init__(
+        self,
+        path: CompiledPath | None,
+        spec: VehicleSpec,
+        gains: GeometricGains | None = None,
+        thrust_model: ThrustModel | None = None,
+        limits: SafetyLimits | None = None,
+        field_feed_forward: bool = True,
+        drag_feed_forward: bool = True,
+        field_ff_when_guarded: bool = False,
+    ) -> None:
+        self.geo = GeometricStep(path, spec, gains, thrust_model, limits, field_feed_forward,
+                                 drag_feed_forward, field_ff_when_guarded)  # fmt: skip
+
+    @property
+    def last_output(self) -> GeometricOutput | None:
+        """The last eq. 3.5 step (errors, desired attitude, ...)."""
+        return self.geo.last_output
+
+    @property
+    def tracked_vel_ned_m_s(self) -> tuple[float, float, float] | None:
+        """The velocity [m/s NED] the last tick tracked (after the velocity guards)."""
+        return self.geo.tracked_vel_ned_m_s
+
+    def reset(self) -> None:
+        """Zero the integrators and the Omega_d estimate."""
+        self.geo.reset()
+
+    def start(self, t_s: float, snap: VehicleSnapshot) -> None:
+        """Path following begins: reset."""
+        self.geo.reset()

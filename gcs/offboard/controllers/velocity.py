@@ -12,15 +12,14 @@ from contract.setpoints import Setpoint, VelocitySetpoint
 from contract.telemetry import VehicleSnapshot
 from gcs.offboard.controllers.base import (
     UNLIMITED,
-    ControlRequest,
+    FollowsSequencer,
     GuidanceLike,
     OutputLimits,
     tuple3,
-    vec3,
 )
 
 
-class VelocityController:
+class VelocityController(FollowsSequencer):
     """Velocity pass-through: the commanded velocity as a VelocitySetpoint."""
 
     name = "velocity"
@@ -45,18 +44,6 @@ class VelocityController:
     ) -> Setpoint:
         """VelocitySetpoint(vel_cmd [m/s NED], yaw [rad])."""
         return VelocitySetpoint(tuple3(vel_cmd_ned_m_s), yaw_rad)
-
-    def live(self, t_s: float, request: ControlRequest) -> None:
-        """Live controls act through the sequencer's V."""
-        return None
-
-    def finished(self, t_s: float, guidance: GuidanceLike) -> bool:
-        """Done when the sequencer has completed the mission."""
-        return bool(guidance.complete)
-
-    def hold_point(self, t_s: float, guidance: GuidanceLike) -> np.ndarray:
-        """Hover at the last reference point x*."""
-        return vec3(guidance.x_star)
 
     def output_limits(self) -> OutputLimits:
         """A pass-through: the loop's guards bound the speed."""
