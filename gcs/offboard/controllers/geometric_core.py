@@ -18,6 +18,8 @@ PX4's rate loop, ``attitude_rate``) run the same step here:
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from airframe.spec import VehicleSpec
@@ -154,23 +156,13 @@ class GeometricStep:
 
 
 class GeometricPlugin(FollowsSequencer):
-    """What both eq. 3.5 plug-ins share: one GeometricStep (constructor arguments as
-    GeometricStep's), reset and start, and the velocity the last tick tracked. Subclasses
-    turn the step's output into their setpoint kind (``control``) and declare their limits."""
+    """What both eq. 3.5 plug-ins share: one GeometricStep (built from the constructor's
+    arguments, GeometricStep's own), reset and start, and the velocity the last tick tracked.
+    Subclasses turn the step's output into their setpoint kind (``control``) and declare
+    their limits."""
 
-    def __init__(
-        self,
-        path: CompiledPath | None,
-        spec: VehicleSpec,
-        gains: GeometricGains | None = None,
-        thrust_model: ThrustModel | None = None,
-        limits: SafetyLimits | None = None,
-        field_feed_forward: bool = True,
-        drag_feed_forward: bool = True,
-        field_ff_when_guarded: bool = False,
-    ) -> None:
-        self.geo = GeometricStep(path, spec, gains, thrust_model, limits, field_feed_forward,
-                                 drag_feed_forward, field_ff_when_guarded)  # fmt: skip
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        self.geo = GeometricStep(*args, **kwargs)
 
     @property
     def last_output(self) -> GeometricOutput | None:
