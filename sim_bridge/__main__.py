@@ -56,6 +56,15 @@ def add_bridge_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-gcs-port", action="store_true", help="no ground-station link")
     parser.add_argument("--serial", default=None, metavar="DEV:BAUD",
                         help="also serve a serial device, e.g. /dev/ttyUSB0:57600")
+    parser.add_argument("--bind-host", default="127.0.0.1", metavar="ADDR",
+                        help="local address of the UDP links (default 127.0.0.1, loopback "
+                             "only; 0.0.0.0 serves other hosts, which can then command it)")
+    parser.add_argument("--signing-key", type=Path, default=None, metavar="FILE",
+                        help="MAVLink 2 signing key file (32 bytes, mode 0600; PX4's layout, "
+                             "SETUP_SIGNING stores new keys there); signs every message sent")
+    parser.add_argument("--sign-cfg", type=int, default=None, choices=[0, 1, 2],
+                        help="PX4 MAV_SIGN_CFG: 0 unsigned accepted, 1 signed required except "
+                             "on USB, 2 always (default 1 with --signing-key, else 0)")
     parser.add_argument("--seed", type=int, default=0, help="random seed of the simulation")
     parser.add_argument("--duration", type=float, default=None, metavar="S",
                         help="stop after S wall-clock seconds (default: until interrupted)")
@@ -81,6 +90,9 @@ def config_from_args(args: argparse.Namespace) -> BridgeConfig:
         gcs_port=args.gcs_port,
         gcs_enabled=not args.no_gcs_port,
         serial=args.serial,
+        bind_host=args.bind_host,
+        signing_key_file=args.signing_key,
+        sign_cfg=args.sign_cfg,
         seed=args.seed,
     )
 

@@ -45,6 +45,9 @@ class BridgeConfig:
     gcs_port: int | None = None
     gcs_enabled: bool = True
     serial: str | None = None
+    bind_host: str = "127.0.0.1"
+    signing_key_file: Path | None = None
+    sign_cfg: int | None = None
     physics_hz: float = 400.0
     seed: int = 0
 
@@ -59,6 +62,10 @@ class BridgeConfig:
                 raise BridgeConfigError(f"--{name.replace('_', '-')} must be 1..65535, got {port}")
         if self.serial is not None:
             parse_serial(self.serial)
+        if self.sign_cfg is None:
+            self.sign_cfg = 1 if self.signing_key_file is not None else 0
+        if self.sign_cfg not in (0, 1, 2):
+            raise BridgeConfigError(f"--sign-cfg must be 0, 1 or 2, got {self.sign_cfg}")
 
     @property
     def sysid(self) -> int:

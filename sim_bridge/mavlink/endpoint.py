@@ -2,8 +2,13 @@
 
 Endpoints (like PX4 SITL): UDP to ``api_host:14540+i`` (offboard API, PX4 "Onboard" stream
 rates) and ``gcs_host:14550+i`` (ground station, "Normal" rates), each from one fixed local
-socket and replying to whoever last talked to it; optionally a serial device. Vehicle sysid
-``1+i``, compid 1 (MAV_COMP_ID_AUTOPILOT1).
+socket bound to ``bind_host`` (loopback by default) and sending only to its partner (PX4's
+rule, ``links.UdpLink``); optionally a serial device. Vehicle sysid ``1+i``, compid 1
+(MAV_COMP_ID_AUTOPILOT1). Targets are checked at dispatch as PX4 does (``target_ok``):
+commands and parameter messages must name this system exactly (broadcast only for the two
+request commands PX4 allows it for); anything else is ignored (counted). With a signing key
+(``signing``) every link signs what it sends and handles only signed frames or PX4's accept
+list.
 
 One thread, one select loop with a fixed-step scheduler: physics advances in chunks of
 ``TICK_STEPS`` steps to keep simulation time at ``speed`` x wall-clock time; the autopilot is
@@ -35,6 +40,7 @@ from sim_bridge.mavlink.links import Link, Outbox, SerialLink, UdpLink
 from sim_bridge.mavlink.missions import MissionProtocol
 from sim_bridge.mavlink.offboard import OffboardDecoder
 from sim_bridge.mavlink.params import ParamProtocol
+from sim_bridge.mavlink.signing import VehicleSigning
 from sim_bridge.mavlink.streams import NORMAL_RATES_HZ, ONBOARD_RATES_HZ, STREAM_NAMES
 from sim_bridge.mavlink.telemetry import TelemetryBuilder
 
@@ -46,6 +52,38 @@ MAX_LAG_S = 0.5
 """Simulation time behind schedule beyond which the clock is re-anchored (counted)."""
 
 Handler = Callable[[Link, Any, float], None]
+
+EXACT_TARGET_MESSAGES = frozenset({
+    mavlink.MAVLINK_MSG_ID_COMMAND_LONG,
+    mavlink.MAVLINK_MSG_ID_COMMAND_INT,
+    mavlink.MAVLINK_MSG_ID_PARAM_SET,
+    mavlink.MAVLINK_MSG_ID_PARAM_REQUEST_LIST,
+    mavlink.MAVLINK_MSG_ID_PARAM_REQUEST_READ,
+    mavlink.MAVLINK_MSG_ID_SETUP_SIGNING,
+})
+"""Messages PX4 handles only when target_system is this vehicle (never broadcast 0)."""
+BROADCAST_COMMANDS = frozenset({
+    mavlink.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES,
+    mavlink.MAV_CMD_REQUEST_PROTOCOL_VERSION,
+})
+"""PX4 ``evaluate_target_ok``: commands accepted for target_system 0, any component."""
+
+
+def target_ok(msg_id: int, target_system: int, target_component: int, sysid: int,
+              command: int | None = None) -> bool:
+    """PX4's target rule for one message addressed to ``target_system/target_component``.
+
+    Commands: exact system and (own or all) component, except ``BROADCAST_COMMANDS`` (system
+    0 or own, any component). Parameter and signing messages: exact system, own or all
+    component. Any other message with a target: system 0 or own, component 0 or own.
+    """
+    own_comp = target_component in (0, COMP_ID)
+    if msg_id in (mavlink.MAVLINK_MSG_ID_COMMAND_LONG, mavlink.MAVLINK_MSG_ID_COMMAND_INT) \
+            and command in BROADCAST_COMMANDS:
+        return target_system in (0, sysid)
+    if msg_id in EXACT_TARGET_MESSAGES:
+        return target_system == sysid and own_comp
+    return target_system in (0, sysid) and own_comp
 
 
 class MavlinkBridge:
@@ -63,10 +101,12 @@ class MavlinkBridge:
         self.autopilot = Autopilot(self.core, self.core.params, config.origin)
         self.sysid = config.sysid
         self.links: list[Link] = []
-        api = UdpLink("api", self.sysid, ONBOARD_RATES_HZ, config.api_address)
+        bind = (config.bind_host, 0)
+        api = UdpLink("api", self.sysid, ONBOARD_RATES_HZ, config.api_address, bind, clock)
         self.links.append(api)
         if config.gcs_enabled:
-            self.links.append(UdpLink("gcs", self.sysid, NORMAL_RATES_HZ, config.gcs_address))
+            self.links.append(UdpLink("gcs", self.sysid, NORMAL_RATES_HZ, config.gcs_address,
+                                      bind, clock))
         if config.serial:
             dev, baud = parse_serial(config.serial)
             try:
@@ -74,6 +114,13 @@ class MavlinkBridge:
             except Exception as exc:  # serial.SerialException and OSError
                 self.close()
                 raise BridgeConfigError(f"--serial {dev}:{baud}: {exc}") from exc
+        try:
+            self.signing = VehicleSigning(config.signing_key_file, config.sign_cfg)
+        except ValueError as exc:
+            self.close()
+            raise BridgeConfigError(f"--signing-key: {exc}") from exc
+        for i, link in enumerate(self.links):
+            self.signing.attach(link, i)
         self._stopped = False
         self._wall0: float | None = None
         self._sim0 = float(self.core.t_s)
@@ -142,6 +189,7 @@ class MavlinkBridge:
         now = self.clock()
         if self._wall0 is None:
             self._wall0 = now
+        self.signing.tick()
         for link in self.links:
             self._receive(link, now)
         self._advance_physics(now)
@@ -192,7 +240,10 @@ class MavlinkBridge:
     def _handle(self, link: Link, msg: Any, now: float) -> None:
         stats = link.stats
         if isinstance(msg, mavlink.MAVLink_bad_data):
-            stats.bad_frames += 1
+            if msg.reason == "Invalid signature":
+                stats.signing_rejected += 1
+            else:
+                stats.bad_frames += 1
             return
         if isinstance(msg, mavlink.MAVLink_unknown):
             stats.unknown_messages += 1
@@ -200,15 +251,15 @@ class MavlinkBridge:
         stats.rx_messages += 1
         if not link.accept_message(now):
             return
+        msg_id = msg.get_msgId()
         ts = getattr(msg, "target_system", None)
-        if ts is not None and ts not in (0, self.sysid):
-            stats.wrong_target += 1
-            return
-        tc = getattr(msg, "target_component", None)
-        if tc is not None and tc not in (0, COMP_ID):
-            stats.wrong_target += 1
-            return
-        handler = self._handler_table.get(msg.get_msgId())
+        if ts is not None:
+            command = getattr(msg, "command", None)
+            if not target_ok(msg_id, ts, getattr(msg, "target_component", 0), self.sysid,
+                             command):
+                stats.wrong_target += 1  # ignored without an ACK (tests/test_bridge_protocol)
+                return
+        handler = self._handler_table.get(msg_id)
         if handler is None:
             stats.unknown_messages += 1
             return
@@ -227,6 +278,7 @@ class MavlinkBridge:
             m.MAVLINK_MSG_ID_SET_GPS_GLOBAL_ORIGIN: self._on_ignored,
             m.MAVLINK_MSG_ID_SYSTEM_TIME: self._on_ignored,
             m.MAVLINK_MSG_ID_MANUAL_CONTROL: self._on_ignored,
+            m.MAVLINK_MSG_ID_SETUP_SIGNING: self.signing.on_setup_signing,
         }
         for room in (self.commands, self.offboard, self.param_protocol, self.missions):
             table.update(room.handlers())
@@ -294,6 +346,9 @@ class MavlinkBridge:
             "lag_resets": self.lag_resets,
             "busy_s": self.busy_s,
             "links": {
-                link.name: {k: v for k, v in vars(link.stats).items()} for link in self.links
+                link.name: {**vars(link.stats), "signing": self.signing.counters(link)}
+                for link in self.links
             },
+            "signing": {"active": self.signing.active, "mode": self.signing.mode,
+                        "setups": self.signing.setups},
         }

@@ -1,8 +1,12 @@
 """MAVLink links: one channel each (sequence numbers, parser, stream schedule, counters, peer).
 
-``UdpLink`` sends from one fixed local socket and replies to whoever last talked to it (like
-PX4 SITL); ``SerialLink`` serves a serial device (radio modem) with a byte budget of 80 % of
-the baud rate. Every received message counts against a flood limit per link.
+``UdpLink`` binds loopback by default and sends from one fixed local socket to its partner,
+chosen as PX4's ``mavlink_receiver.cpp`` does: the configured address until the first datagram
+(from any address while the configured host is loopback, else only after 3 s), and then that
+partner for good; datagrams from other addresses are still parsed (PX4 does, which is what
+signing is for) but nothing is ever sent to them. ``SerialLink`` serves a serial device (radio
+modem) with a byte budget of 80 % of the baud rate. Every received message counts against a
+flood limit per link.
 """
 
 from __future__ import annotations
@@ -36,6 +40,8 @@ class LinkStats:
     bad_frames: int = 0
     unknown_messages: int = 0
     wrong_target: int = 0
+    foreign_datagrams: int = 0
+    signing_rejected: int = 0
     flood_dropped: int = 0
     handler_errors: int = 0
     bad_setpoints: int = 0
@@ -132,12 +138,24 @@ class Link(abc.ABC):
         return True
 
 
+PARTNER_LOCK_DELAY_S = 3.0
+"""PX4: a partner off loopback is taken only once the link has run this long [s]."""
+UDP_DATA_RATE_B_S = 4_000_000
+"""PX4 SITL starts its UDP links with ``-r 4000000`` [bytes/s]."""
+
+
 class UdpLink(Link):
-    """UDP from one fixed local socket; replies go to the last address heard from."""
+    """UDP from one fixed local socket to one partner (PX4's rule, see the module docstring).
+
+    remote: the configured partner (host, port); bind: local (host, port), loopback by
+    default; clock: seconds, for the 3 s rule.
+    """
 
     def __init__(self, name: str, sysid: int, rates_hz: dict[str, float],
-                 remote: tuple[str, int], bind: tuple[str, int] = ("0.0.0.0", 0)):
+                 remote: tuple[str, int], bind: tuple[str, int] = ("127.0.0.1", 0),
+                 clock: Any = time.monotonic):
         super().__init__(name, sysid, rates_hz)
+        self.streams.data_rate_b_s = UDP_DATA_RATE_B_S
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         self.sock.setblocking(False)
         with contextlib.suppress(OSError):  # room for bursts (parameter and mission floods)
@@ -146,6 +164,10 @@ class UdpLink(Link):
         self.default_remote = remote
         self.remote = remote
         self.peer_heard = False
+        self.partner_locked = False
+        self._clock = clock
+        self._started_s = clock()
+        self.last_source: tuple[str, int] | None = None
 
     @property
     def local_port(self) -> int:
@@ -179,15 +201,36 @@ class UdpLink(Link):
             except OSError as exc:
                 log.debug("%s: recv error %s", self.name, exc)
                 break
-            if addr != self.remote:
-                log.info("%s: peer is now %s:%d", self.name, addr[0], addr[1])
-                self.remote = addr
-            self.peer_heard = True
+            self._note_source(addr)
+            self.last_source = addr
             out.append(data)
         return out
 
+    def _note_source(self, addr: tuple[str, int]) -> None:
+        """PX4's partner rule: take the first source (see the module docstring), then keep it."""
+        if self.partner_locked:
+            if addr != self.remote:
+                self.stats.foreign_datagrams += 1
+            else:
+                self.peer_heard = True
+            return
+        configured_loopback = _is_loopback(self.remote[0])
+        if configured_loopback or self._clock() - self._started_s > PARTNER_LOCK_DELAY_S:
+            if addr != self.remote:
+                log.info("%s: partner is %s:%d", self.name, addr[0], addr[1])
+            self.remote = addr
+            self.partner_locked = True
+            self.peer_heard = True
+        else:
+            self.stats.foreign_datagrams += 1
+
     def close(self) -> None:
         self.sock.close()
+
+
+def _is_loopback(host: str) -> bool:
+    """True for 127.0.0.0/8 and "localhost" (PX4 compares with 127.0.0.1)."""
+    return host == "localhost" or host.startswith("127.")
 
 
 class SerialLink(Link):
@@ -199,6 +242,7 @@ class SerialLink(Link):
         import serial  # pyserial; imported here so UDP-only runs do not need a tty layer
 
         self.port = serial.Serial(device, baudrate=baud, timeout=0, write_timeout=0)
+        self.streams.data_rate_b_s = baud / 20.0  # PX4: half the serial bandwidth
         self.bytes_per_s = 0.8 * baud / 10.0
         self._tokens = self.bytes_per_s * 0.1
         self._token_t = time.monotonic()

@@ -1,11 +1,14 @@
 """The MAVLink parameter protocol over the vehicle's live ParamSet.
 
-PARAM_REQUEST_LIST queues every index per link and sends at most ``PARAMS_PER_POLL`` per loop
-iteration, within the link's byte budget; PARAM_REQUEST_READ by name or index; PARAM_SET
-checks the type, applies the value through ``core.set_param`` (which validates it) and
-echoes the new PARAM_VALUE on every link, or refuses with an ERROR STATUSTEXT and the
-unchanged value. INT32 values travel bytewise in the float field
-(MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_BYTEWISE), as PX4 does.
+PARAM_REQUEST_LIST (re)starts one pass over every index per link, as PX4's
+``_send_all_index = 0`` does: a request during a pass restarts it, never queues a second
+copy, so 200 requests give at most one pass more than the parameters sent so far. A pass
+sends at most ``PARAMS_PER_POLL`` per loop iteration, within the link's byte budget.
+PARAM_REQUEST_READ by name or index; PARAM_SET checks the type, applies the value through
+``core.set_param`` (which validates it) and echoes the new PARAM_VALUE on every link, or
+refuses with an ERROR STATUSTEXT and the unchanged value. INT32 values travel bytewise in the
+float field (MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_BYTEWISE), as PX4 does. The endpoint checks
+targets first (exact system id, as PX4's mavlink_parameters.cpp).
 """
 
 from __future__ import annotations
@@ -71,10 +74,15 @@ class ParamProtocol:
             name.encode("ascii"), wire, int(ptype), len(params), params.index_of(name))
 
     def on_request_list(self, link: Link, msg: Any, now: float) -> None:
-        """PARAM_REQUEST_LIST: queue every parameter for this link."""
-        log.info("%s: PARAM_REQUEST_LIST from %d/%d (%d parameters)", link.name,
-                 msg.get_srcSystem(), msg.get_srcComponent(), len(self.params))
-        self._queue(link).extend(range(len(self.params)))
+        """PARAM_REQUEST_LIST: (re)start this link's pass over every parameter at index 0."""
+        queue = self._queue(link)
+        if queue:
+            log.debug("%s: PARAM_REQUEST_LIST during a pass: restarting it", link.name)
+        else:
+            log.info("%s: PARAM_REQUEST_LIST from %d/%d (%d parameters)", link.name,
+                     msg.get_srcSystem(), msg.get_srcComponent(), len(self.params))
+        queue.clear()
+        queue.extend(range(len(self.params)))
 
     def service(self, link: Link) -> None:
         """Send the next queued PARAM_VALUEs of ``link`` (budget and per-poll limits)."""

@@ -3,7 +3,11 @@
 Rates [Hz] are PX4's: "Normal" on the ground-station and serial links, "Onboard" on the
 offboard API link. A schedule sends each stream on its own wall-clock deadline; a stream that
 falls behind skips to the next interval instead of bursting. MAV_CMD_SET_MESSAGE_INTERVAL
-changes one stream (0 = back to the profile rate, < 0 = off).
+changes one stream as PX4's ``MavlinkReceiver::set_message_interval`` does: HEARTBEAT is refused
+(its rate is fixed), an interval within +-10 us means the profile rate, a negative one stops
+that one stream, and no stream goes faster than once per PX4 main-loop iteration
+(``main_loop_interval_us``: 10 ms x 1000 B/s / data rate, clamped to 1.5..10 ms; on SITL's
+4 MB/s UDP links that is the 1.5 ms floor, ~667 Hz).
 """
 
 from __future__ import annotations
@@ -53,12 +57,27 @@ STREAM_IDS: dict[str, int] = {
 }
 STREAM_NAMES: dict[int, str] = {v: k for k, v in STREAM_IDS.items()}
 
+MAIN_LOOP_DELAY_US = 10_000
+"""PX4 mavlink_main.cpp MAIN_LOOP_DELAY: the loop period at 1000 bytes/s [us]."""
+MAVLINK_MIN_INTERVAL_US = 1_500
+"""PX4 mavlink_main.h MAVLINK_MIN_INTERVAL: the shortest main loop [us] (~667 Hz)."""
+MAVLINK_MAX_INTERVAL_US = 10_000
+"""PX4's hard limit on the main loop: at least 100 Hz [us]."""
+
+
+def main_loop_interval_us(data_rate_b_s: float) -> float:
+    """PX4's main-loop period for a link's data rate [bytes/s] -> [us]: a stream's floor."""
+    delay = MAIN_LOOP_DELAY_US * 1000.0 / max(data_rate_b_s, 1.0)
+    return min(max(delay, MAVLINK_MIN_INTERVAL_US), MAVLINK_MAX_INTERVAL_US)
+
 
 class StreamSchedule:
     """Which streams one link sends, at what interval, and when each is next due [s wall]."""
 
     def __init__(self, rates_hz: dict[str, float]):
         self.default_rates_hz = dict(rates_hz)
+        self.data_rate_b_s = 4_000_000.0
+        """The link's PX4 data rate [bytes/s]; sets the fastest interval a stream may have."""
         self.intervals_s: dict[int, float | None] = {}
         self.next_due: dict[int, float] = {}
         for msg_name, hz in rates_hz.items():
@@ -98,16 +117,21 @@ class StreamSchedule:
         return min(self.next_due.values(), default=math.inf)
 
     def set_interval(self, msg_id: int, interval_us: float, now_s: float) -> bool:
-        """MAV_CMD_SET_MESSAGE_INTERVAL: 0 = profile rate, < 0 = off, else the interval [us].
+        """MAV_CMD_SET_MESSAGE_INTERVAL [us]: |x| <= 10 us = profile rate, < 0 = off, else x.
 
-        Returns False (and changes nothing) when ``msg_id`` is not a stream of this vehicle.
+        As PX4: HEARTBEAT cannot be changed, NaN is refused, an interval shorter than the
+        main loop's is clamped to it. Returns False (and changes nothing) when refused or when
+        ``msg_id`` is not a stream of this vehicle.
         """
-        if msg_id not in STREAM_NAMES:
+        if msg_id not in STREAM_NAMES or msg_id == mavlink.MAVLINK_MSG_ID_HEARTBEAT:
             return False
-        if interval_us == 0:
-            self.set_rate(msg_id, self.default_rate_hz(msg_id), now_s)
-        elif interval_us < 0:
+        if math.isnan(interval_us):
+            return False
+        if interval_us < -1e-5:
             self.set_rate(msg_id, None, now_s)
+        elif interval_us > 1e-5:
+            floor_us = main_loop_interval_us(self.data_rate_b_s)
+            self.set_rate(msg_id, 1e6 / max(interval_us, floor_us), now_s)
         else:
-            self.set_rate(msg_id, 1e6 / interval_us, now_s)
+            self.set_rate(msg_id, self.default_rate_hz(msg_id), now_s)
         return True

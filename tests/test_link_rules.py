@@ -1,0 +1,191 @@
+"""The simulator's links as PX4's (issue 15, item 2): loopback by default, a partner that one
+stray datagram cannot take, PX4's target rule on commands and parameters, message intervals
+clamped to what PX4 accepts, one parameter pass however many list requests arrive.
+
+Every test drives a real ``python -m sim_bridge`` process from pymavlink sockets on loopback
+(before this work each failed: the link bound 0.0.0.0, a heartbeat from another port took all
+telemetry, broadcast ARM/DISARM/FLIGHTTERMINATION/PARAM_SET were obeyed, interval -1 stopped
+HEARTBEAT and 0.001 us gave ~13,700 ATTITUDE/s, 200 list requests gave 25,400 PARAM_VALUE).
+"""
+
+from __future__ import annotations
+
+import socket
+import time
+
+import pytest
+from bridge_fixtures import MavPeer, running_bridge
+
+from airframe.params import load_vehicle_params
+from sim_bridge.mavlink import mavlink
+
+pytestmark = pytest.mark.mavlink
+N_PARAMS = len(load_vehicle_params("custom_hexa"))
+
+
+@pytest.fixture
+def bridge_and_gcs():
+    with running_bridge() as bridge:
+        peer = MavPeer(bridge.gcs_port)
+        try:
+            assert peer.wait_for("HEARTBEAT", 5) is not None, bridge.log_text()
+            peer.heartbeat()
+            yield bridge, peer
+        finally:
+            peer.close()
+
+
+def _count(peer: MavPeer, seconds: float, msg_type: str | None = None) -> int:
+    n = 0
+    end = time.monotonic() + seconds
+    while time.monotonic() < end:
+        for m in peer.recv(min(0.1, max(0.01, end - time.monotonic()))):
+            if msg_type is None or m.get_type() == msg_type:
+                n += 1
+    return n
+
+
+def _armed(peer: MavPeer) -> bool:
+    hb = peer.wait_for("HEARTBEAT", 2.5, lambda m: m.get_srcSystem() == 1)
+    assert hb is not None
+    return bool(hb.base_mode & mavlink.MAV_MODE_FLAG_SAFETY_ARMED)
+
+
+def test_udp_links_bind_loopback_unless_told_otherwise():
+    from sim_bridge.mavlink import BridgeConfig, MavlinkBridge
+
+    bridge = MavlinkBridge(BridgeConfig(api_port=1, gcs_port=2))
+    try:
+        assert {link.sock.getsockname()[0] for link in bridge.links} == {"127.0.0.1"}
+    finally:
+        bridge.close()
+    bridge = MavlinkBridge(BridgeConfig(api_port=1, gcs_port=2, bind_host="0.0.0.0"))
+    try:
+        assert {link.sock.getsockname()[0] for link in bridge.links} == {"0.0.0.0"}
+    finally:
+        bridge.close()
+
+
+def test_a_heartbeat_from_another_port_does_not_take_the_link(bridge_and_gcs):
+    _bridge, peer = bridge_and_gcs
+    assert peer.remote is not None
+    thief = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    thief.bind(("127.0.0.1", 0))
+    thief.settimeout(0.05)
+    try:
+        mav = mavlink.MAVLink(None, srcSystem=66, srcComponent=190)
+        for _ in range(60):  # the 60 datagrams that set the web GCS link to "lost"
+            thief.sendto(mavlink.MAVLink_heartbeat_message(
+                mavlink.MAV_TYPE_GCS, mavlink.MAV_AUTOPILOT_INVALID, 0, 0, 0, 3).pack(mav),
+                peer.remote)
+        # the real partner keeps its telemetry: the GCS link sends ~60 messages/s
+        got = _count(peer, 3.0)
+        stolen = 0
+        end = time.monotonic() + 0.5
+        while time.monotonic() < end:
+            try:
+                thief.recvfrom(65535)
+                stolen += 1
+            except TimeoutError:
+                pass
+        assert got >= 60, f"only {got} messages reached the partner in 3 s"
+        assert stolen == 0, f"{stolen} datagrams went to the other port"
+    finally:
+        thief.close()
+
+
+def _send_command(peer: MavPeer, command: int, *params: float, target_system: int,
+                  target_component: int = 1) -> None:
+    p = list(params) + [0.0] * (7 - len(params))
+    peer.send(mavlink.MAVLink_command_long_message(target_system, target_component, command,
+                                                   0, *p))
+
+
+def test_arm_disarm_termination_need_this_system_as_target(bridge_and_gcs):
+    _bridge, peer = bridge_and_gcs
+    arm = mavlink.MAV_CMD_COMPONENT_ARM_DISARM
+    for ts, tc in ((0, 0), (0, 1), (1, 50)):  # broadcast, broadcast system, other component
+        _send_command(peer, arm, 1, target_system=ts, target_component=tc)
+        assert peer.wait_for("COMMAND_ACK", 1.0, lambda m: m.command == arm,
+                             since=peer.last_sent_t) is None, (ts, tc)
+    assert not _armed(peer), "broadcast ARM armed the vehicle"
+    ack = peer.command(arm, 1)  # control: this system, this component arms
+    assert ack is not None and ack.result == mavlink.MAV_RESULT_ACCEPTED
+    assert _armed(peer)
+    _send_command(peer, arm, 0, 21196, target_system=0, target_component=0)  # force disarm
+    _send_command(peer, mavlink.MAV_CMD_DO_FLIGHTTERMINATION, 1, target_system=0,
+                  target_component=0)
+    time.sleep(0.5)
+    assert _armed(peer), "broadcast DISARM / FLIGHTTERMINATION acted"
+    ack = peer.command(arm, 0)
+    assert ack is not None and ack.result == mavlink.MAV_RESULT_ACCEPTED
+
+
+def test_param_set_needs_this_system_as_target(bridge_and_gcs):
+    _bridge, peer = bridge_and_gcs
+    name = b"MPC_XY_VEL_MAX"
+    peer.send(mavlink.MAVLink_param_request_read_message(1, 1, name, -1))
+    before = peer.wait_for("PARAM_VALUE", 2, lambda m: m.param_id == name.decode(),
+                           since=peer.last_sent_t)
+    assert before is not None
+    for ts, tc in ((0, 0), (0, 1), (1, 77)):
+        peer.send(mavlink.MAVLink_param_set_message(ts, tc, name, before.param_value + 1.0,
+                                                    mavlink.MAV_PARAM_TYPE_REAL32))
+    assert peer.wait_for("PARAM_VALUE", 1.0, lambda m: m.param_id == name.decode(),
+                         since=peer.last_sent_t) is None
+    peer.send(mavlink.MAVLink_param_request_read_message(1, 1, name, -1))
+    after = peer.wait_for("PARAM_VALUE", 2, lambda m: m.param_id == name.decode(),
+                          since=peer.last_sent_t)
+    assert after.param_value == before.param_value
+
+
+def _set_interval(peer: MavPeer, msg_id: int, interval_us: float):
+    return peer.command(mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, msg_id, interval_us)
+
+
+def test_interval_minus_one_cannot_stop_heartbeat_and_stops_one_message(bridge_and_gcs):
+    _bridge, peer = bridge_and_gcs
+    ack = _set_interval(peer, mavlink.MAVLINK_MSG_ID_HEARTBEAT, -1)
+    assert ack is not None and ack.result != mavlink.MAV_RESULT_ACCEPTED
+    ack = _set_interval(peer, mavlink.MAVLINK_MSG_ID_ATTITUDE, -1)
+    assert ack.result == mavlink.MAV_RESULT_ACCEPTED
+    peer.recv(0.2)
+    seen: dict[str, int] = {}
+    end = time.monotonic() + 3.5
+    while time.monotonic() < end:
+        for m in peer.recv(0.1):
+            seen[m.get_type()] = seen.get(m.get_type(), 0) + 1
+    assert seen.get("HEARTBEAT", 0) >= 3, seen  # 1 Hz
+    assert seen.get("ATTITUDE", 0) == 0, seen
+    assert seen.get("GLOBAL_POSITION_INT", 0) >= 10, seen  # 5 Hz: only ATTITUDE stopped
+
+
+def test_a_tiny_interval_is_clamped_to_px4s_main_loop_rate(bridge_and_gcs):
+    _bridge, peer = bridge_and_gcs
+    ack = _set_interval(peer, mavlink.MAVLINK_MSG_ID_ATTITUDE, 0.001)
+    assert ack.result == mavlink.MAV_RESULT_ACCEPTED
+    assert peer.command(mavlink.MAV_CMD_GET_MESSAGE_INTERVAL,
+                        mavlink.MAVLINK_MSG_ID_ATTITUDE).result == 0
+    iv = peer.wait_for("MESSAGE_INTERVAL", 2, lambda m: m.message_id == 30,
+                       since=peer.last_sent_t)
+    # PX4 SITL's 4 MB/s UDP link: main loop 10 ms x 1000 / 4e6 -> MAVLINK_MIN_INTERVAL 1.5 ms
+    assert iv.interval_us == 1500
+    n = _count(peer, 2.0, "ATTITUDE")
+    assert n <= 2.0 * 667 * 1.1, f"{n} ATTITUDE in 2 s: above PX4's ~667 Hz"
+
+
+def test_200_list_requests_give_one_pass_not_200(bridge_and_gcs):
+    _bridge, peer = bridge_and_gcs
+    for _ in range(200):
+        peer.send(mavlink.MAVLink_param_request_list_message(1, 1))
+    values = 0
+    quiet_since = time.monotonic()
+    end = time.monotonic() + 30.0
+    while time.monotonic() < end and time.monotonic() - quiet_since < 2.0:
+        got = [m for m in peer.recv(0.2) if m.get_type() == "PARAM_VALUE"]
+        if got:
+            values += len(got)
+            quiet_since = time.monotonic()
+    # each request restarts the pass (PX4 _send_all_index = 0): at most the values already
+    # sent when the last request arrived, plus one full pass
+    assert N_PARAMS <= values <= 2 * N_PARAMS, f"{values} PARAM_VALUE for {N_PARAMS} params"
