@@ -59,6 +59,9 @@ def add_bridge_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--bind-host", default="127.0.0.1", metavar="ADDR",
                         help="local address of the UDP links (default 127.0.0.1, loopback "
                              "only; 0.0.0.0 serves other hosts, which can then command it)")
+    parser.add_argument("--partner-any", action="store_true",
+                        help="PX4's partner rule: answer the first address heard from (any "
+                             "port on loopback) instead of only --api-port/--gcs-port")
     parser.add_argument("--signing-key", type=Path, default=None, metavar="FILE",
                         help="MAVLink 2 signing key file (32 bytes, mode 0600; PX4's layout, "
                              "SETUP_SIGNING stores new keys there); signs every message sent")
@@ -91,6 +94,7 @@ def config_from_args(args: argparse.Namespace) -> BridgeConfig:
         gcs_enabled=not args.no_gcs_port,
         serial=args.serial,
         bind_host=args.bind_host,
+        partner_any=args.partner_any,
         signing_key_file=args.signing_key,
         sign_cfg=args.sign_cfg,
         seed=args.seed,

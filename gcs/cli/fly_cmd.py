@@ -43,6 +43,12 @@ from gcs.offboard.runner import (
     RunnerStatus,
     limits_from_mission,
 )
+from gcs.offboard.signing_proxy import (
+    SigningProxy,
+    add_signing_argument,
+    signing_link_problem,
+    start_signing_link,
+)
 from gcs.offboard.vehicle import Vehicle
 from gcs.sim_launcher import SimLaunchError, SimProcess
 
@@ -207,6 +213,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--json", action="store_true", help="print one JSON object (the flight summary) on stdout"
     )
+    add_signing_argument(p)
     p.set_defaults(func=handler)
 
 
@@ -242,6 +249,11 @@ def handler(args: argparse.Namespace) -> int:
             f"gcs fly: --vehicle: unknown vehicle {args.vehicle!r}; known: "
             f"{', '.join(available_vehicles())}\n"
         )
+        return 2
+    signing_problem = signing_link_problem(
+        None if args.in_process else (args.connect or DEFAULT_URL), args.signing_key)
+    if signing_problem is not None:
+        sys.stderr.write(f"gcs fly: {signing_problem}\n")
         return 2
     controller: Any = args.controller
     if args.controller == "attitude-rate":
@@ -323,6 +335,7 @@ def attitude_rate_controller(vehicle: str, gains_path: Path | None = None) -> An
 
 async def _fly(args: argparse.Namespace, controller: Any) -> dict[str, Any]:
     child: SimProcess | None = None
+    signing_proxy: SigningProxy | None = None
     vehicle: Vehicle
     rate = _loop_rate_hz(args)
     attitude_rate = args.controller == "attitude-rate"
@@ -342,13 +355,16 @@ async def _fly(args: argparse.Namespace, controller: Any) -> dict[str, Any]:
         url = args.connect or DEFAULT_URL
         clock = RealClock()
         if args.sim:
-            child = SimProcess(speed=args.sim_speed, world=args.world, vehicle=args.vehicle)
+            signed = ("--signing-key", str(args.signing_key)) if args.signing_key else ()
+            child = SimProcess(speed=args.sim_speed, world=args.world, vehicle=args.vehicle,
+                               extra_args=signed)
             try:
                 url = await child.start_async()
             except SimLaunchError:
                 child.cleanup()
                 raise
             clock = RealClock(speed=args.sim_speed)
+        url, signing_proxy = start_signing_link(url, args.signing_key)
         if attitude_rate:
             telemetry = ATTITUDE_RATE_HZ
         else:
@@ -407,6 +423,8 @@ async def _fly(args: argparse.Namespace, controller: Any) -> dict[str, Any]:
             loop.remove_signal_handler(signal.SIGINT)
         with contextlib.suppress(Exception):
             await vehicle.close()
+        if signing_proxy is not None:
+            signing_proxy.stop()
         if child is not None:
             alive = child.alive()
             child.stop()
@@ -419,6 +437,8 @@ async def _fly(args: argparse.Namespace, controller: Any) -> dict[str, Any]:
     out["controller"] = args.controller
     out["rate_hz"] = rate
     out["vehicle"] = args.vehicle
+    if signing_proxy is not None:
+        out["signing"] = signing_proxy.counters()
     if attitude_rate:
         out["gains"] = str(args.gains) if args.gains is not None else f"preset {args.vehicle}"
     return out

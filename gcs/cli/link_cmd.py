@@ -1,4 +1,5 @@
-"""`gcs radio-sim` (SiK-like radio emulator on two ptys) and `gcs link budget` (bandwidth plan)."""
+"""`gcs radio-sim` (SiK-like radio emulator on two ptys), `gcs link budget` (bandwidth plan) and
+`gcs link keygen` (a MAVLink 2 signing key file)."""
 
 from __future__ import annotations
 
@@ -6,6 +7,7 @@ import argparse
 import signal
 import sys
 import threading
+from pathlib import Path
 
 from gcs.cli.output import emit_json
 from gcs.offboard.link_budget import (
@@ -87,7 +89,33 @@ def register(sub: argparse._SubParsersAction) -> None:
     b.add_argument("--wired", action="store_true", help="a wired link: no shared air channel")
     b.add_argument("--json", action="store_true", help="print the budget as one JSON object")
     b.set_defaults(func=_budget)
+    k = link_sub.add_parser(
+        "keygen",
+        help="create a MAVLink 2 signing key file (32 random bytes, mode 0600)",
+        description="Create FILE with a new random signing key, readable by its owner only. "
+        "Give it to `gcs fly/serve/params --signing-key FILE` and to the vehicle "
+        "(`gcs sim --signing-key FILE`, or PX4's mavlink/mavlink-signing-key.bin). The key is "
+        "never printed; its id (first 8 hex digits of its SHA-256) is.",
+    )
+    k.add_argument("file", type=Path, metavar="FILE", help="key file to create (not overwritten)")
+    k.add_argument("--json", action="store_true", help="print {file, key_id} as JSON")
+    k.set_defaults(func=_keygen)
     link.set_defaults(func=lambda args: _missing_subcommand(link))
+
+
+def _keygen(args: argparse.Namespace) -> int:
+    from common.mavlink_signing import SigningKeyError, create_key_file, key_id
+
+    try:
+        key = create_key_file(args.file)
+    except (SigningKeyError, OSError) as e:
+        sys.stderr.write(f"gcs link keygen: {e}\n")
+        return 2
+    if args.json:
+        emit_json({"file": str(args.file), "key_id": key_id(key)})
+    else:
+        print(f"{args.file}: new signing key {key_id(key)} (mode 0600)")
+    return 0
 
 
 def _missing_subcommand(parser: argparse.ArgumentParser) -> int:

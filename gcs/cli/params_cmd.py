@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import asyncio
+import atexit
 import sys
 from pathlib import Path
 from typing import Any
@@ -27,8 +28,31 @@ from airframe.params import (
     values_equal,
 )
 from gcs.cli.output import Progress, emit_json
+from gcs.offboard.signing_proxy import (
+    add_signing_argument,
+    signing_link_problem,
+    start_signing_link,
+)
 
 DEFAULT_URL = "udpin://0.0.0.0:14540"
+
+
+async def _connect(args: argparse.Namespace, connect: Any) -> Any:
+    """``params_sync.connect`` to --connect, through a signing link with --signing-key.
+
+    The proxy lives until the process exits (its thread is a daemon; counters logged then).
+    """
+    from gcs.offboard.params_sync import ParamSyncError
+
+    url = args.connect
+    key_file = getattr(args, "signing_key", None)
+    if key_file is not None:
+        problem = signing_link_problem(url, key_file)
+        if problem is not None:
+            raise ParamSyncError(problem)
+        url, proxy = start_signing_link(url, key_file)
+        atexit.register(proxy.stop)
+    return await connect(url, args.timeout)
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -48,6 +72,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                 "--timeout", type=float, default=10.0, metavar="S",
                 help="seconds to wait for the autopilot (default 10)",
             )
+            add_signing_argument(sp)
 
     show = psub.add_parser("show", help="validate a parameter file and print it")
     common(show, False, "parameter file or vehicle name")
@@ -177,7 +202,7 @@ def cmd_diff(args: argparse.Namespace) -> int:
         return wanted
 
     async def run():
-        link = await connect(args.connect, args.timeout)
+        link = await _connect(args, connect)
         try:
             return await diff_live(link, wanted, args.exclude)
         finally:
@@ -217,7 +242,7 @@ def cmd_upload(args: argparse.Namespace) -> int:
         bar.update(done, name)
 
     async def run():
-        link = await connect(args.connect, args.timeout)
+        link = await _connect(args, connect)
         try:
             return await upload(link, wanted, apply=args.apply, exclude=args.exclude,
                                 progress=progress)
@@ -266,7 +291,7 @@ def cmd_download(args: argparse.Namespace) -> int:
         return _fail(args, f"{path} exists; add --force to overwrite")
 
     async def run():
-        link = await connect(args.connect, args.timeout)
+        link = await _connect(args, connect)
         try:
             return await download(link)
         finally:

@@ -3,6 +3,7 @@
     gcs serve --sim                     # embedded simulated vehicle
     gcs serve --connect udpin://0.0.0.0:14540
     gcs serve                           # editor only, no vehicle
+    gcs serve --connect udpin://127.0.0.1:14540 --signing-key link.key   # signed link
 
 Prints the address to open, with its access token (like Jupyter). Ctrl-C stops the server
 and, through the app's lifespan, the mission runner, the vehicle link and the simulator.
@@ -50,6 +51,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="Host header to accept besides the defaults (repeatable)")
     p.add_argument("--rate", type=float, default=50.0, metavar="HZ",
                    help="guidance loop rate (default 50 Hz; use 10 on a radio)")
+    from gcs.offboard.signing_proxy import add_signing_argument
+
+    add_signing_argument(p)
     p.set_defaults(func=run_serve)
 
 
@@ -67,14 +71,29 @@ def run_serve(args: argparse.Namespace) -> int:
     """Handler of `gcs serve`; returns the exit status."""
     import uvicorn
 
+    from gcs.offboard.signing_proxy import signing_link_problem, start_signing_link
     from gcs.web.app import create_app
     from gcs.web.settings import WebSettings
 
     token = args.token or os.environ.get(TOKEN_ENV) or None
+    signing_proxy = None
+    if args.signing_key is not None:
+        if not args.connect:
+            sys.stderr.write("gcs serve: --signing-key needs --connect URL (for a signed "
+                             "simulator: gcs sim --signing-key FILE, then --connect)\n")
+            return 2
+        problem = signing_link_problem(args.connect, args.signing_key)
+        if problem is not None:
+            sys.stderr.write(f"gcs serve: {problem}\n")
+            return 2
+        # the key stays in this process: the app (and the browser) only see the proxy's URL
+        args.connect, signing_proxy = start_signing_link(args.connect, args.signing_key)
     try:
         sock = _bind(args.host, args.port)
     except OSError as e:
         sys.stderr.write(f"gcs serve: cannot listen on {args.host}:{args.port}: {e}\n")
+        if signing_proxy is not None:
+            signing_proxy.stop()
         return 2
     port = sock.getsockname()[1]
     try:
@@ -92,6 +111,8 @@ def run_serve(args: argparse.Namespace) -> int:
         )
     except ValidationError as e:
         sock.close()
+        if signing_proxy is not None:
+            signing_proxy.stop()
         for err in e.errors():
             where = ".".join(str(x) for x in err["loc"])
             sys.stderr.write(f"gcs serve: {where}: {err['msg']}\n")
@@ -120,4 +141,6 @@ def run_serve(args: argparse.Namespace) -> int:
         pass
     finally:
         sock.close()
+        if signing_proxy is not None:
+            signing_proxy.stop()
     return 0

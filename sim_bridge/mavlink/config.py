@@ -46,6 +46,7 @@ class BridgeConfig:
     gcs_enabled: bool = True
     serial: str | None = None
     bind_host: str = "127.0.0.1"
+    partner_any: bool = False
     signing_key_file: Path | None = None
     sign_cfg: int | None = None
     physics_hz: float = 400.0

@@ -2,13 +2,13 @@
 
 Endpoints (like PX4 SITL): UDP to ``api_host:14540+i`` (offboard API, PX4 "Onboard" stream
 rates) and ``gcs_host:14550+i`` (ground station, "Normal" rates), each from one fixed local
-socket bound to ``bind_host`` (loopback by default) and sending only to its partner (PX4's
-rule, ``links.UdpLink``); optionally a serial device. Vehicle sysid ``1+i``, compid 1
-(MAV_COMP_ID_AUTOPILOT1). Targets are checked at dispatch as PX4 does (``target_ok``):
-commands and parameter messages must name this system exactly (broadcast only for the two
-request commands PX4 allows it for); anything else is ignored (counted). With a signing key
-(``signing``) every link signs what it sends and handles only signed frames or PX4's accept
-list.
+socket bound to ``bind_host`` (loopback by default) and sending only to its configured partner
+(or PX4's first-heard rule with ``partner_any``, ``links.UdpLink``); optionally a serial
+device. Vehicle sysid ``1+i``, compid 1 (MAV_COMP_ID_AUTOPILOT1). Targets are checked at
+dispatch as PX4 does (``target_ok``): commands and parameter messages must name this system
+exactly (broadcast only for the two request commands PX4 allows it for); anything else is
+ignored (counted). With a signing key (``signing``) every link signs what it sends and handles
+only signed frames or PX4's accept list.
 
 One thread, one select loop with a fixed-step scheduler: physics advances in chunks of
 ``TICK_STEPS`` steps to keep simulation time at ``speed`` x wall-clock time; the autopilot is
@@ -102,11 +102,12 @@ class MavlinkBridge:
         self.sysid = config.sysid
         self.links: list[Link] = []
         bind = (config.bind_host, 0)
-        api = UdpLink("api", self.sysid, ONBOARD_RATES_HZ, config.api_address, bind, clock)
+        api = UdpLink("api", self.sysid, ONBOARD_RATES_HZ, config.api_address, bind, clock,
+                      config.partner_any)
         self.links.append(api)
         if config.gcs_enabled:
             self.links.append(UdpLink("gcs", self.sysid, NORMAL_RATES_HZ, config.gcs_address,
-                                      bind, clock))
+                                      bind, clock, config.partner_any))
         if config.serial:
             dev, baud = parse_serial(config.serial)
             try:

@@ -1,10 +1,15 @@
 """MAVLink links: one channel each (sequence numbers, parser, stream schedule, counters, peer).
 
-``UdpLink`` binds loopback by default and sends from one fixed local socket to its partner,
-chosen as PX4's ``mavlink_receiver.cpp`` does: the configured address until the first datagram
-(from any address while the configured host is loopback, else only after 3 s), and then that
-partner for good; datagrams from other addresses are still parsed (PX4 does, which is what
-signing is for) but nothing is ever sent to them. ``SerialLink`` serves a serial device (radio
+``UdpLink`` binds loopback by default and sends from one fixed local socket to one partner:
+the configured address (``--api-host/--api-port``, ``--gcs-host/--gcs-port``), always.
+Datagrams from other addresses are still parsed (PX4 does, which is what signing is for) but
+nothing is ever sent to them (counted in ``foreign_datagrams``). With ``partner_any`` the link
+follows PX4's ``mavlink_receiver.cpp`` rule instead: the configured address until the first
+datagram (from any address while the configured host is loopback, else only after 3 s), then
+that source for good. PX4's rule lets whoever speaks first on the host take the link (a
+stray heartbeat sent before the ground station's first message redirects all telemetry), so
+it is opt-in, for clients that send from a port other than the one they listen on.
+``SerialLink`` serves a serial device (radio
 modem) with a byte budget of 80 % of the baud rate. Every received message counts against a
 flood limit per link.
 """
@@ -148,12 +153,13 @@ class UdpLink(Link):
     """UDP from one fixed local socket to one partner (PX4's rule, see the module docstring).
 
     remote: the configured partner (host, port); bind: local (host, port), loopback by
-    default; clock: seconds, for the 3 s rule.
+    default; partner_any: PX4's first-heard rule instead of the configured partner only;
+    clock: seconds, for the 3 s rule.
     """
 
     def __init__(self, name: str, sysid: int, rates_hz: dict[str, float],
                  remote: tuple[str, int], bind: tuple[str, int] = ("127.0.0.1", 0),
-                 clock: Any = time.monotonic):
+                 clock: Any = time.monotonic, partner_any: bool = False):
         super().__init__(name, sysid, rates_hz)
         self.streams.data_rate_b_s = UDP_DATA_RATE_B_S
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
@@ -164,6 +170,7 @@ class UdpLink(Link):
         self.default_remote = remote
         self.remote = remote
         self.peer_heard = False
+        self.partner_any = partner_any
         self.partner_locked = False
         self._clock = clock
         self._started_s = clock()
@@ -207,7 +214,14 @@ class UdpLink(Link):
         return out
 
     def _note_source(self, addr: tuple[str, int]) -> None:
-        """PX4's partner rule: take the first source (see the module docstring), then keep it."""
+        """The partner rule (see the module docstring); counts datagrams from others."""
+        if not self.partner_any:
+            if addr == self.remote or (_is_loopback(addr[0]) and addr[1] == self.remote[1]
+                                       and _is_loopback(self.remote[0])):
+                self.peer_heard = True
+            else:
+                self.stats.foreign_datagrams += 1
+            return
         if self.partner_locked:
             if addr != self.remote:
                 self.stats.foreign_datagrams += 1

@@ -1,0 +1,170 @@
+"""A signed flight end to end: real MAVSDK -> gcs.offboard.signing_proxy -> ``python -m sim_bridge
+--signing-key FILE``, while another process fires unsigned and wrongly-signed commands (force
+disarm, flight termination, Hold, Land) at the simulator's sockets and unsigned/forged frames
+at the proxy. The flight completes as an unsigned one does (same cross-track bound as
+tests/test_fly_mavlink.py) and every hostile frame is dropped and counted on its side.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import json
+import os
+import re
+import socket
+import threading
+from pathlib import Path
+
+import pytest
+
+os.environ.setdefault("MAVLINK20", "1")
+from pymavlink.dialects.v20 import common as mavlink  # noqa: E402
+
+from common.mavlink_signing import create_key_file, timestamp_now  # noqa: E402
+from gcs.mission.model import Mission  # noqa: E402
+from gcs.offboard.guidance.guidance_loop import GuidanceConfig  # noqa: E402
+from gcs.offboard.mavsdk_vehicle import MavsdkVehicle, RealClock  # noqa: E402
+from gcs.offboard.runner import MissionRunner, RunnerConfig  # noqa: E402
+from gcs.offboard.signing_proxy import start_signing_link  # noqa: E402
+from gcs.sim_launcher import SimProcess  # noqa: E402
+
+pytestmark = [pytest.mark.mavlink, pytest.mark.slow]
+SPEED = 3.0
+ROOT = Path(__file__).resolve().parents[1]
+EXAMPLE = ROOT / "examples" / "line-hover-circle-hover-line.json"
+
+
+def example_at(speed: float) -> Mission:
+    raw = json.loads(EXAMPLE.read_text())
+    raw["defaults"]["speed"] = speed
+    for seg in raw["segments"]:
+        if seg["type"] != "hover" and "speed" in seg:
+            seg["speed"] = speed
+    return Mission.model_validate(raw)
+
+
+def runner_config(tmp_path: Path, speed: float) -> RunnerConfig:
+    """As tests/test_fly_mavlink.py ``config(relaxed=True)`` (shared 2-core machine)."""
+    return RunnerConfig(
+        record_path=tmp_path / "rec.csv",
+        offboard_stream_s=1.5 * speed,
+        offboard_timeout_s=8.0 * speed,
+        connect_timeout_s=10.0,
+        watchdog_margin_s=1.0 * speed,
+        guidance=GuidanceConfig(stale_after_s=1.0 * speed, hold_after_s=2.0 * speed),
+    )
+
+
+def udp_ports_of(pid: int) -> list[int]:
+    """Local UDP ports of process ``pid`` (what an attacker on the host finds with ss -ulp)."""
+    inodes = set()
+    for fd in os.listdir(f"/proc/{pid}/fd"):
+        try:
+            target = os.readlink(f"/proc/{pid}/fd/{fd}")
+        except OSError:
+            continue
+        if target.startswith("socket:["):
+            inodes.add(target[8:-1])
+    ports = []
+    for line in Path("/proc/net/udp").read_text().splitlines()[1:]:
+        cols = line.split()
+        if cols[9] in inodes:
+            ports.append(int(cols[1].split(":")[1], 16))
+    return ports
+
+
+class Attacker(threading.Thread):
+    """Every 0.1 s: unsigned and wrongly-signed commands to each simulator port, unsigned and
+    forged heartbeats to the proxy's vehicle-side port."""
+
+    COMMANDS = (
+        (mavlink.MAV_CMD_COMPONENT_ARM_DISARM, (0, 21196)),  # force disarm
+        (mavlink.MAV_CMD_DO_FLIGHTTERMINATION, (1,)),
+        (mavlink.MAV_CMD_DO_SET_MODE, (1, 4, 3)),  # Hold
+        (mavlink.MAV_CMD_NAV_LAND, ()),
+    )
+
+    def __init__(self, sim_ports: list[int], proxy_port: int):
+        super().__init__(daemon=True)
+        self.sim_ports = sim_ports
+        self.proxy_port = proxy_port
+        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.sock.bind(("127.0.0.1", 0))
+        self.plain = mavlink.MAVLink(None, srcSystem=255, srcComponent=190)
+        self.forger = mavlink.MAVLink(None, srcSystem=255, srcComponent=190)
+        self.forger.signing.secret_key = bytes(32 * [0x5A])
+        self.forger.signing.sign_outgoing = True
+        self.forger.signing.link_id = 3
+        self.forger.signing.timestamp = timestamp_now()
+        self.vehicle_forger = mavlink.MAVLink(None, srcSystem=1, srcComponent=1)
+        self.vehicle_forger.signing.secret_key = bytes(32 * [0x5A])
+        self.vehicle_forger.signing.sign_outgoing = True
+        self.vehicle_forger.signing.timestamp = timestamp_now()
+        self.sent_to_sim = 0
+        self.sent_to_proxy = 0
+        self.stop_flag = threading.Event()
+
+    def run(self) -> None:
+        while not self.stop_flag.wait(0.1):
+            for command, params in self.COMMANDS:
+                p = list(params) + [0.0] * (7 - len(params))
+                for mav in (self.plain, self.forger):
+                    buf = mavlink.MAVLink_command_long_message(1, 1, command, 0, *p).pack(mav)
+                    mav.seq = (mav.seq + 1) % 256
+                    for port in self.sim_ports:
+                        self.sock.sendto(buf, ("127.0.0.1", port))
+                        self.sent_to_sim += 1
+            for mav in (self.plain, self.vehicle_forger):
+                hb = mavlink.MAVLink_heartbeat_message(
+                    mavlink.MAV_TYPE_HEXAROTOR, mavlink.MAV_AUTOPILOT_PX4, 0, 0, 4, 3).pack(mav)
+                self.sock.sendto(hb, ("127.0.0.1", self.proxy_port))
+                self.sent_to_proxy += 1
+
+    def finish(self) -> None:
+        self.stop_flag.set()
+        self.join(2.0)
+        self.sock.close()
+
+
+def _sim_rejected(log: str) -> int:
+    total = 0
+    for link in ("api", "gcs"):
+        found = re.findall(rf"link {link} counters: (\{{.*\}})", log)
+        assert found, log[-2000:]
+        total += json.loads(found[-1])["signing_rejected"]
+    return total
+
+
+async def test_signed_flight_completes_while_hostile_frames_are_dropped(tmp_path):
+    key_file = tmp_path / "link.key"
+    create_key_file(key_file)
+    sim = SimProcess(speed=SPEED, extra_args=("--signing-key", str(key_file)))
+    sim.start()
+    proxy = None
+    attacker = None
+    try:
+        url, proxy = start_signing_link(sim.url, key_file)
+        vehicle = MavsdkVehicle(url, clock=RealClock(speed=SPEED))
+        attacker = Attacker(udp_ports_of(sim.proc.pid), sim.api_port)
+        attacker.start()
+        runner = MissionRunner(vehicle, example_at(0.5), runner_config(tmp_path, SPEED))
+        summary = await runner.run()
+        await vehicle.close()
+        attacker.finish()
+        await asyncio.sleep(0.3)
+    finally:
+        if attacker is not None and attacker.is_alive():
+            attacker.finish()
+        if proxy is not None:
+            proxy.stop()
+        sim.stop()
+    log = sim.log_text()
+    assert summary.outcome == "completed", (summary.reason, log[-2000:])
+    assert summary.truth_cross_track_rms_m is not None
+    assert summary.truth_cross_track_rms_m < 0.10  # the unsigned flight's bound
+    assert summary.landed and summary.disarmed
+    assert attacker.sent_to_sim > 100 and attacker.sent_to_proxy > 50
+    assert _sim_rejected(log) == attacker.sent_to_sim
+    c = proxy.counters()
+    assert c["dropped_unsigned"] + c["dropped_bad_signature"] == attacker.sent_to_proxy, c
+    assert c["to_vehicle"] > 1000 and c["to_mavsdk"] > 1000, c
