@@ -11,16 +11,13 @@ import asyncio
 import json
 import os
 import re
-import socket
-import threading
 from pathlib import Path
 
 import pytest
 
 os.environ.setdefault("MAVLINK20", "1")
-from pymavlink.dialects.v20 import common as mavlink  # noqa: E402
-
-from common.mavlink_signing import create_key_file, timestamp_now  # noqa: E402
+from bench.signing_bench import Attacker, udp_ports_of  # noqa: E402
+from common.mavlink_signing import create_key_file  # noqa: E402
 from gcs.mission.model import Mission  # noqa: E402
 from gcs.offboard.guidance.guidance_loop import GuidanceConfig  # noqa: E402
 from gcs.offboard.mavsdk_vehicle import MavsdkVehicle, RealClock  # noqa: E402
@@ -53,77 +50,6 @@ def runner_config(tmp_path: Path, speed: float) -> RunnerConfig:
         watchdog_margin_s=1.0 * speed,
         guidance=GuidanceConfig(stale_after_s=1.0 * speed, hold_after_s=2.0 * speed),
     )
-
-
-def udp_ports_of(pid: int) -> list[int]:
-    """Local UDP ports of process ``pid`` (what an attacker on the host finds with ss -ulp)."""
-    inodes = set()
-    for fd in os.listdir(f"/proc/{pid}/fd"):
-        try:
-            target = os.readlink(f"/proc/{pid}/fd/{fd}")
-        except OSError:
-            continue
-        if target.startswith("socket:["):
-            inodes.add(target[8:-1])
-    ports = []
-    for line in Path("/proc/net/udp").read_text().splitlines()[1:]:
-        cols = line.split()
-        if cols[9] in inodes:
-            ports.append(int(cols[1].split(":")[1], 16))
-    return ports
-
-
-class Attacker(threading.Thread):
-    """Every 0.1 s: unsigned and wrongly-signed commands to each simulator port, unsigned and
-    forged heartbeats to the proxy's vehicle-side port."""
-
-    COMMANDS = (
-        (mavlink.MAV_CMD_COMPONENT_ARM_DISARM, (0, 21196)),  # force disarm
-        (mavlink.MAV_CMD_DO_FLIGHTTERMINATION, (1,)),
-        (mavlink.MAV_CMD_DO_SET_MODE, (1, 4, 3)),  # Hold
-        (mavlink.MAV_CMD_NAV_LAND, ()),
-    )
-
-    def __init__(self, sim_ports: list[int], proxy_port: int):
-        super().__init__(daemon=True)
-        self.sim_ports = sim_ports
-        self.proxy_port = proxy_port
-        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        self.sock.bind(("127.0.0.1", 0))
-        self.plain = mavlink.MAVLink(None, srcSystem=255, srcComponent=190)
-        self.forger = mavlink.MAVLink(None, srcSystem=255, srcComponent=190)
-        self.forger.signing.secret_key = bytes(32 * [0x5A])
-        self.forger.signing.sign_outgoing = True
-        self.forger.signing.link_id = 3
-        self.forger.signing.timestamp = timestamp_now()
-        self.vehicle_forger = mavlink.MAVLink(None, srcSystem=1, srcComponent=1)
-        self.vehicle_forger.signing.secret_key = bytes(32 * [0x5A])
-        self.vehicle_forger.signing.sign_outgoing = True
-        self.vehicle_forger.signing.timestamp = timestamp_now()
-        self.sent_to_sim = 0
-        self.sent_to_proxy = 0
-        self.stop_flag = threading.Event()
-
-    def run(self) -> None:
-        while not self.stop_flag.wait(0.1):
-            for command, params in self.COMMANDS:
-                p = list(params) + [0.0] * (7 - len(params))
-                for mav in (self.plain, self.forger):
-                    buf = mavlink.MAVLink_command_long_message(1, 1, command, 0, *p).pack(mav)
-                    mav.seq = (mav.seq + 1) % 256
-                    for port in self.sim_ports:
-                        self.sock.sendto(buf, ("127.0.0.1", port))
-                        self.sent_to_sim += 1
-            for mav in (self.plain, self.vehicle_forger):
-                hb = mavlink.MAVLink_heartbeat_message(
-                    mavlink.MAV_TYPE_HEXAROTOR, mavlink.MAV_AUTOPILOT_PX4, 0, 0, 4, 3).pack(mav)
-                self.sock.sendto(hb, ("127.0.0.1", self.proxy_port))
-                self.sent_to_proxy += 1
-
-    def finish(self) -> None:
-        self.stop_flag.set()
-        self.join(2.0)
-        self.sock.close()
 
 
 def _sim_rejected(log: str) -> int:
