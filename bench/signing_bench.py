@@ -210,16 +210,20 @@ async def fly(signed: bool) -> dict[str, Any]:
     return out
 
 
-async def run() -> dict[str, Any]:
-    """Both flights, unsigned first."""
+async def _both() -> dict[str, Any]:
     return {"speed": SPEED, "unsigned": await fly(False), "signed": await fly(True)}
+
+
+def run() -> dict[str, Any]:
+    """Both flights, unsigned first (bench.run_all calls this)."""
+    return asyncio.run(_both())
 
 
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(prog="python -m bench.signing_bench", description=__doc__)
     p.add_argument("--json", action="store_true", help="print one JSON object")
     args = p.parse_args(argv)
-    res = asyncio.run(run())
+    res = run()
     if args.json:
         print(json.dumps(res, default=float))
         return 0
