@@ -169,6 +169,7 @@ async def test_the_budget_gets_through_a_30_percent_lossy_radio(radio_and_sim):
     accepted = sum(r.accepted for r in results)
     # command and ack each cross 30 % loss; with MAVSDK's retransmissions and 3 attempts
     # a stream is left unacknowledged with probability ~1e-4
-    wanted = len(plan.streams) - 1  # all but RADIO_STATUS, which the radio sends itself
+    # all but RADIO_STATUS (the radio sends it) and HEARTBEAT (fixed 1 Hz: PX4 refuses it)
+    wanted = len(plan.streams) - 2
     assert accepted == len(results) == wanted, [(r.message, r.result) for r in results]
     assert emu.counters()["a_to_b"]["air_loss_fraction"] > 0.2

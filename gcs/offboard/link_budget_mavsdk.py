@@ -77,7 +77,8 @@ async def apply_stream_plan(
 ) -> list[IntervalResult]:
     """Request every planned stream rate from the vehicle `system` (a mavsdk System).
 
-    Streams the radio injects (RADIO_STATUS) are skipped; a rate of 0 stops a stream. Each
+    Streams the radio injects (RADIO_STATUS) are skipped, and so is HEARTBEAT (its 1 Hz is
+    fixed: PX4's set_message_interval refuses it); a rate of 0 stops a stream. Each
     command is tried up to `attempts` times (MAVSDK itself retransmits within one attempt);
     a stream that never got an ack has result None. Never raises for a lossy link.
     """
@@ -87,7 +88,7 @@ async def apply_stream_plan(
     target = (await system.get_system_id(), target_component)
     results = []
     for stream in plan.streams:
-        if stream.message in RADIO_INJECTED:
+        if stream.message in RADIO_INJECTED or stream.message == "HEARTBEAT":
             continue
         cmd = _set_interval_command(target, message_id(stream.message), stream.interval_us)
         result = None
