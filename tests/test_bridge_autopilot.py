@@ -117,19 +117,20 @@ def test_no_takeoff_after_arming_disarms_after_com_disarm_prflt():
     assert "Disarmed: no takeoff after arming" in sim.texts
 
 
-def test_offboard_entry_needs_two_hz_for_one_second():
+def test_offboard_entry_needs_one_setpoint_newer_than_com_of_loss_t():
+    """PX4 offboardCheck.cpp: available while the last setpoint is younger than COM_OF_LOSS_T."""
     sim = Sim()
     sim.airborne()
+    loss_t = float(sim.core.params.get("COM_OF_LOSS_T"))
     hold = PositionSetpoint(tuple(sim.core.estimate.pos_ned_m))
     out = sim.ap.set_mode(sim.now, 6)
     assert out.result is CommandResult.DENIED and "no setpoints received" in out.reason
-    sim.run(3.0, hold, sp_period_s=0.6)  # 1.7 Hz: every gap restarts the stream
+    sim.ap.offboard_setpoint(sim.now, hold)  # one setpoint, no stream
+    sim.run(loss_t + 0.05)
     out = sim.ap.set_mode(sim.now, 6)
-    assert out.result is CommandResult.DENIED
-    sim.run(0.6, hold, sp_period_s=0.05)
-    out = sim.ap.set_mode(sim.now, 6)
-    assert out.result is CommandResult.DENIED and "streaming for only 0." in out.reason
-    sim.run(0.6, hold, sp_period_s=0.05)
+    assert out.result is CommandResult.DENIED and "COM_OF_LOSS_T" in out.reason
+    sim.ap.offboard_setpoint(sim.now, hold)
+    sim.run(loss_t - 0.1)  # still younger than COM_OF_LOSS_T
     assert sim.ap.set_mode(sim.now, 6).accepted
     assert sim.ap.mode is FlightMode.OFFBOARD
 
@@ -279,3 +280,29 @@ def test_battery_thresholds_warn_then_run_com_low_bat_act():
         next(t for t in sim.texts if "critical battery" in t))
     sim.run(30, until=lambda s: not s.ap.armed)
     assert not sim.ap.armed, "landed and disarmed"
+
+
+def test_auto_land_disarms_com_disarm_land_after_landing_and_the_next_arm_holds():
+    """PX4: the landed disarm comes COM_DISARM_LAND s after "Landing detected"; the next arm
+    runs COM_DISARM_PRFLT, it is not undone by the previous flight's landing."""
+    sim = Sim()
+    disarm_land = float(sim.core.params.get("COM_DISARM_LAND"))
+    prflt = float(sim.core.params.get("COM_DISARM_PRFLT"))
+    assert disarm_land == 2.0
+    sim.airborne()
+    assert sim.ap.land(sim.now).accepted
+    t_landed = sim.run(30, until=lambda s: s.core.landed)
+    assert sim.core.landed and sim.ap.armed
+    t_disarm = sim.run(10, until=lambda s: not s.ap.armed)
+    assert not sim.ap.armed
+    assert t_disarm - t_landed == pytest.approx(disarm_land, abs=2 * TICK_S)
+    assert "Landing detected" in sim.texts and "Disarmed after landing" in sim.texts
+    sim.run(1.0)
+    t_arm = sim.now
+    assert sim.ap.arm(sim.now).accepted
+    t_off = sim.run(prflt + 1.0, until=lambda s: not s.ap.armed)
+    assert t_off - t_arm == pytest.approx(prflt, abs=2 * TICK_S)
+    assert sim.texts[-1] == "Disarmed: no takeoff after arming"
+    # and a second flight works
+    sim.airborne()
+    assert sim.ap.armed and -sim.pos[2] > 2.0

@@ -123,7 +123,7 @@ async def test_arming_denied_in_air_disarm_and_takeoff_when_disarmed_are_denied(
             assert not await first_where(tel.subscribe_armed(), lambda a: not a, 5)
 
 
-async def test_offboard_velocity_entry_rules_distance_and_setpoint_loss_failsafe():
+async def test_offboard_velocity_one_setpoint_entry_distance_and_setpoint_loss_failsafe():
     loss_t = float(PARAMS.get("COM_OF_LOSS_T"))
     assert int(PARAMS.get("COM_OBL_RC_ACT")) == 5  # Hold
     with running_bridge() as bridge:
@@ -139,18 +139,9 @@ async def test_offboard_velocity_entry_rules_distance_and_setpoint_loss_failsafe
                 with pytest.raises(OffboardError) as err:
                     await off.start()
                 assert _result_name(err.value) == "NO_SETPOINT_SET"
-                # 2. a stream younger than one second: the vehicle DENIES with a reason
-                texts = Sampler(tel.subscribe_status_text())
+                # 2. one setpoint then start, as MAVSDK's examples do: PX4 accepts it
+                #    (offboardCheck.cpp: a setpoint younger than COM_OF_LOSS_T is enough)
                 await off.set_velocity_ned(VelocityNedYaw(0.0, 0.0, 0.0, 0.0))
-                await asyncio.sleep(0.3)
-                with pytest.raises(OffboardError) as err:
-                    await off.start()
-                assert _result_name(err.value) == "COMMAND_DENIED"
-                await asyncio.sleep(0.5)
-                assert any("Offboard denied" in t.text for t in texts.since(0)), [
-                    t.text for t in texts.since(0)]
-                # 3. after more than a second of 20 Hz setpoints it is accepted
-                await asyncio.sleep(1.0)
                 await off.start()
                 await first_where(tel.subscribe_flight_mode(),
                                   lambda m: m == FlightMode.OFFBOARD, 5)
@@ -166,7 +157,6 @@ async def test_offboard_velocity_entry_rules_distance_and_setpoint_loss_failsafe
                 assert abs(moved[0] - 5.0) <= 0.5, f"moved {moved} m for 1 m/s x 5 s"
                 assert abs(moved[1]) < 0.3 and abs(moved[2]) < 0.3
                 await truth.close()
-                await texts.close()
                 # 4. cut the link (MAVSDK would otherwise keep re-sending the last setpoint)
                 for _ in range(3):
                     observer.heartbeat()

@@ -25,7 +25,6 @@ from sim_bridge.autopilot.mission_items import (
     validate_mission,
 )
 from sim_bridge.autopilot.modes import Autopilot, SimCoreLike
-from sim_bridge.autopilot.offboard import OFFBOARD_MIN_RATE_HZ, OFFBOARD_MIN_STREAM_S
 from sim_bridge.autopilot.outcomes import ACCEPTED, CommandOutcome, CommandResult, Severity
 
 __all__ = [
@@ -40,8 +39,6 @@ __all__ = [
     "NAV_RETURN_TO_LAUNCH",
     "NAV_TAKEOFF",
     "NAV_WAYPOINT",
-    "OFFBOARD_MIN_RATE_HZ",
-    "OFFBOARD_MIN_STREAM_S",
     "Autopilot",
     "CommandOutcome",
     "CommandResult",

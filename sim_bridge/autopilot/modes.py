@@ -23,9 +23,10 @@ takes effect immediately.
 PX4 behaviour reproduced (PX4 main, 2025): custom modes ``(main << 16) | (sub << 24)``;
 arming denied with a reason when pre-arm checks fail; NAV_TAKEOFF climbs to MIS_TAKEOFF_ALT
 then Hold; Land disarms COM_DISARM_LAND s after touchdown; no takeoff within COM_DISARM_PRFLT
-s of arming disarms; Offboard is entered only after setpoints arrived at >= 2 Hz for more
-than one second (PX4 user guide, Offboard mode) and, for position/velocity setpoints, with a
-valid estimate; offboard loss after COM_OF_LOSS_T runs COM_OBL_RC_ACT; GCS heartbeat loss
+s of arming disarms; Offboard is entered while the last setpoint is younger than
+COM_OF_LOSS_T (``offboardCheck.cpp``: one fresh setpoint is enough) and, for
+position/velocity setpoints, with a valid estimate; offboard loss after COM_OF_LOSS_T runs
+COM_OBL_RC_ACT; GCS heartbeat loss
 after COM_DL_LOSS_T runs NAV_DLL_ACT unless the mode is excepted by COM_DLL_EXCEPT; the
 geofence (GF_MAX_HOR_DIST, GF_MAX_VER_DIST around home) runs GF_ACTION; battery thresholds
 run COM_LOW_BAT_ACT. There is no RC in the simulator, so the stick-driven modes (Manual,

@@ -1,8 +1,9 @@
 """Offboard mode: the setpoint stream and PX4's entry rule.
 
-Offboard is entered only after setpoints arrived at >= OFFBOARD_MIN_RATE_HZ for more than
-OFFBOARD_MIN_STREAM_S (PX4 user guide, Offboard mode) and, for position/velocity setpoints,
-with a valid estimate. Stream times are ``now_s`` (the link clock, see ``Autopilot``).
+PX4 (commander ``offboardCheck.cpp``) makes Offboard available while the last setpoint is
+younger than COM_OF_LOSS_T seconds and, for position/velocity setpoints, the estimate is
+valid: one fresh setpoint is enough, there is no minimum streaming time. Stream times are
+``now_s`` (the link clock, see ``Autopilot``).
 """
 
 from __future__ import annotations
@@ -10,10 +11,6 @@ from __future__ import annotations
 from contract.modes import FlightMode
 from contract.setpoints import PositionSetpoint, Setpoint, VelocitySetpoint
 from sim_bridge.autopilot.outcomes import ACCEPTED, CommandOutcome
-
-# PX4 offboard entry rule: a stream of >= 2 Hz for more than one second.
-OFFBOARD_MIN_RATE_HZ = 2.0
-OFFBOARD_MIN_STREAM_S = 1.0
 
 
 class Offboard:
@@ -24,7 +21,6 @@ class Offboard:
 
     def _init_offboard(self) -> None:
         self._sp_last_s: float | None = None
-        self._sp_stream_start_s: float | None = None
         self._sp_last: Setpoint | None = None
         self.setpoints_received = 0
 
@@ -35,8 +31,6 @@ class Offboard:
 
     def offboard_setpoint(self, now_s: float, sp: Setpoint) -> None:
         """One offboard setpoint arrived; it drives the vehicle while the mode is OFFBOARD."""
-        if self._sp_last_s is None or now_s - self._sp_last_s > 1.0 / OFFBOARD_MIN_RATE_HZ:
-            self._sp_stream_start_s = now_s
         self._sp_last_s = now_s
         self._sp_last = sp
         self.setpoints_received += 1
@@ -44,23 +38,20 @@ class Offboard:
             self.core.set_setpoint(sp)
 
     def _offboard_stream_ok(self, now_s: float) -> bool:
-        if self._sp_last_s is None or self._sp_stream_start_s is None:
+        """PX4's ``data_is_recent``: the last setpoint is younger than COM_OF_LOSS_T s."""
+        if self._sp_last_s is None:
             return False
-        fresh = now_s - self._sp_last_s <= 1.0 / OFFBOARD_MIN_RATE_HZ
-        return fresh and (self._sp_last_s - self._sp_stream_start_s) >= OFFBOARD_MIN_STREAM_S
+        return now_s < self._sp_last_s + self._param("COM_OF_LOSS_T")
 
     def _enter_offboard(self, now_s: float) -> CommandOutcome:
         if not self._offboard_stream_ok(now_s):
             if self._sp_last_s is None:
                 why = "no setpoints received"
-            elif now_s - self._sp_last_s > 1.0 / OFFBOARD_MIN_RATE_HZ:
-                why = f"last setpoint {now_s - self._sp_last_s:.1f} s ago"
             else:
-                streamed = self._sp_last_s - self._sp_stream_start_s
-                why = f"setpoints streaming for only {streamed:.1f} s"
+                why = f"last setpoint {now_s - self._sp_last_s:.1f} s ago"
             return self._deny(
-                f"Offboard denied: needs setpoints at >= {OFFBOARD_MIN_RATE_HZ:g} Hz for "
-                f"{OFFBOARD_MIN_STREAM_S:g} s ({why})"
+                f"Offboard denied: no setpoint within COM_OF_LOSS_T "
+                f"{self._param('COM_OF_LOSS_T'):g} s ({why})"
             )
         sp = self._sp_last
         needs_position = isinstance(sp, VelocitySetpoint | PositionSetpoint)

@@ -3,7 +3,9 @@
 A task turns the vehicle's estimate into a setpoint at the outer-loop rate: `update(ctx)`
 returns a Setpoint; `done` tells whether it finished (a finished task keeps producing a
 sensible setpoint: Takeoff holds the reached altitude, Land idles on the ground).
-`disarm_when_done` asks SimCore to disarm once done (Land, ReturnToLaunch), like PX4 landing.
+`disarm_when_done` asks SimCore to disarm once done; no task sets it: PX4's navigator does not
+disarm after a landing, the commander's land detector does, COM_DISARM_LAND s after "Landing
+detected" (``sim_bridge.autopilot.arming``).
 Speeds, altitudes and acceptance radii come from PX4 parameters (MPC_TKO_SPEED, MPC_LAND_SPEED,
 MPC_LAND_ALT1/2, MPC_Z_V_AUTO_DN/UP, MPC_XY_CRUISE, RTL_*, NAV_MC_ALT_RAD, NAV_ACC_RAD,
 MIS_TAKEOFF_ALT) unless given explicitly. Frames: local NED [m], altitudes above home [m].
@@ -139,7 +141,7 @@ class Land:
     landed; then SimCore disarms.
     """
 
-    disarm_when_done = True
+    disarm_when_done = False
 
     def __init__(self, position_ne_m: tuple[float, float] | None = None,
                  speed_m_s: float | None = None, yaw_rad: float | None = None):
@@ -187,7 +189,7 @@ class ReturnToLaunch:
     'loiter' for land_delay_s (RTL_LAND_DELAY; < 0 = forever); 'land' over home.
     """
 
-    disarm_when_done = True
+    disarm_when_done = False
 
     def __init__(
         self,
