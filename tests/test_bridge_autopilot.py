@@ -306,3 +306,40 @@ def test_auto_land_disarms_com_disarm_land_after_landing_and_the_next_arm_holds(
     # and a second flight works
     sim.airborne()
     assert sim.ap.armed and -sim.pos[2] > 2.0
+
+
+def test_takeoff_below_the_current_altitude_is_raised_to_it_not_refused():
+    """PX4 navigator takeoff.cpp: "Already higher than takeoff altitude" - accepted, and the
+    vehicle does not go down."""
+    sim = Sim()
+    sim.airborne(4.0)
+    out = sim.ap.takeoff(sim.now, -3.0)  # 3 m below home
+    assert out.accepted
+    assert "Already higher than takeoff altitude" in [t for _, t in sim.ap.status_texts]
+    sim.run(6.0, until=lambda s: s.ap.mode is FlightMode.HOLD)
+    sim.run(2.0)
+    assert sim.ap.mode is FlightMode.HOLD and sim.ap.armed
+    assert abs(-sim.pos[2] - 4.0) < 0.3
+
+
+def test_mode_changes_while_disarmed_are_accepted_and_checked_at_arming():
+    """PX4 UserModeIntention.cpp: "Always allow mode change while disarmed"."""
+    sim = Sim()
+    for main, sub, mode in [(4, 5, FlightMode.RTL), (4, 6, FlightMode.LAND),
+                            (3, 0, FlightMode.POSCTL), (6, 0, FlightMode.OFFBOARD),
+                            (4, 4, FlightMode.MISSION)]:
+        assert sim.ap.set_mode(sim.now, main, sub).accepted, mode
+        assert sim.ap.mode is mode
+        out = sim.ap.arm(sim.now)
+        assert out.result is CommandResult.DENIED, mode
+    assert sim.ap.set_mode(sim.now, 4, 2).accepted  # Takeoff: arming takes off
+    assert sim.ap.arm(sim.now).accepted
+    sim.run(15, until=lambda s: s.ap.mode is FlightMode.HOLD)
+    assert sim.ap.mode is FlightMode.HOLD
+    mis = float(sim.core.params.get("MIS_TAKEOFF_ALT"))
+    assert abs(-sim.pos[2] - mis) < 0.3
+    # plain base-mode flags (no CUSTOM_MODE_ENABLED): MANUAL_INPUT|GUIDED -> Position (denied
+    # armed without sticks), AUTO -> Mission (denied without a mission when armed)
+    assert sim.ap.set_base_mode(sim.now, 64 | 8).result is CommandResult.DENIED
+    assert sim.ap.set_base_mode(sim.now, 4).result is CommandResult.DENIED
+    assert sim.ap.mode is FlightMode.HOLD

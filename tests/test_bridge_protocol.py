@@ -14,7 +14,7 @@ from bridge_fixtures import MavPeer, running_bridge
 
 from airframe.params import float_bits_to_int32, int32_to_float_bits, load_vehicle_params
 from contract.modes import FlightMode
-from sim_bridge.mavlink import mavlink
+from sim_bridge.mavlink import PX4_SITL_HOME, mavlink
 
 pytestmark = pytest.mark.mavlink
 PARAMS = load_vehicle_params("custom_hexa")
@@ -62,28 +62,44 @@ def test_commands_acked_unknown_unsupported_wrong_target_ignored_modes(bridge_an
     assert ack.result == mavlink.MAV_RESULT_UNSUPPORTED
     assert peer.command(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1, target_system=7,
                         timeout_s=1.0) is None, "a command for another system must be ignored"
-    # stick modes need RC: denied with a reason
+    # disarmed, PX4 accepts any mode (UserModeIntention.cpp); arming checks what it needs:
+    # Position without manual control input is refused at arming, with a reason
     ack = peer.command(mavlink.MAV_CMD_DO_SET_MODE, 1, 3, 0)
+    assert ack.result == mavlink.MAV_RESULT_ACCEPTED
+    assert peer.wait_for("HEARTBEAT", 2, lambda m: m.custom_mode == FlightMode.POSCTL.custom_mode)
+    ack = peer.command(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1)
     assert ack.result == mavlink.MAV_RESULT_DENIED
     text = peer.wait_for("STATUSTEXT", 3, since=peer.last_sent_t)
-    assert "POSCTL denied" in text.text and "RC" in text.text
-    # offboard without a setpoint stream: denied with the PX4 rule in the reason
-    ack = peer.command(mavlink.MAV_CMD_DO_SET_MODE, 1, 6, 0)
-    assert ack.result == mavlink.MAV_RESULT_DENIED
-    assert "no setpoints received" in peer.wait_for("STATUSTEXT", 3, since=peer.last_sent_t).text
-    # a setpoint stream of 5 Hz for 1.4 s makes offboard (and arming in offboard) possible
-    for i in range(8):
-        peer.send(mavlink.MAVLink_set_position_target_local_ned_message(
-            i, 1, 1, mavlink.MAV_FRAME_LOCAL_NED, 2503, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0))
-        time.sleep(0.2)
+    assert "Arming denied" in text.text and "manual control" in text.text
+    # offboard while disarmed is accepted too; arming in it needs a setpoint newer than
+    # COM_OF_LOSS_T (offboardCheck.cpp): one setpoint is enough
     ack = peer.command(mavlink.MAV_CMD_DO_SET_MODE, 1, 6, 0)
     assert ack.result == mavlink.MAV_RESULT_ACCEPTED
+    assert peer.command(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1).result == (
+        mavlink.MAV_RESULT_DENIED)
     hb = peer.wait_for("HEARTBEAT", 2, lambda m: m.custom_mode == FlightMode.OFFBOARD.custom_mode)
     assert hb is not None
-    # the stream stopped: arming in offboard is refused now
+    peer.send(mavlink.MAVLink_set_position_target_local_ned_message(
+        0, 1, 1, mavlink.MAV_FRAME_LOCAL_NED, 2503, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0))
+    ack = peer.command(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1)
+    assert ack.result == mavlink.MAV_RESULT_ACCEPTED
+    hb, t_end = None, time.monotonic() + 2.5
+    while hb is None and time.monotonic() < t_end:  # keep the setpoint fresh meanwhile
+        peer.send(mavlink.MAVLink_set_position_target_local_ned_message(
+            0, 1, 1, mavlink.MAV_FRAME_LOCAL_NED, 2503, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0))
+        hb = next((m for m in peer.recv(0.1) if m.get_type() == "HEARTBEAT"
+                   and m.custom_mode == FlightMode.OFFBOARD.custom_mode and m.base_mode & 128),
+                  None)
+    assert hb is not None and hb.base_mode == 145, hb  # PX4 HEARTBEAT.hpp: armed|stab|custom
+    assert peer.command(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 0).result == 0
+    # the setpoint is now older than COM_OF_LOSS_T (0.5 s): arming in offboard is refused
     time.sleep(0.6)
     ack = peer.command(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1)
     assert ack.result == mavlink.MAV_RESULT_DENIED
+    # DO_SET_MODE without CUSTOM_MODE_ENABLED: PX4 maps the plain flags (AUTO -> Mission)
+    ack = peer.command(mavlink.MAV_CMD_DO_SET_MODE, mavlink.MAV_MODE_FLAG_AUTO_ENABLED)
+    assert ack.result == mavlink.MAV_RESULT_ACCEPTED
+    assert peer.wait_for("HEARTBEAT", 2, lambda m: m.custom_mode == FlightMode.MISSION.custom_mode)
 
 
 def test_message_interval_stop_restore_and_get(bridge_and_gcs):
@@ -397,3 +413,23 @@ def test_serial_link_over_a_pseudo_terminal():
     finally:
         os.close(master)
         os.close(slave)
+
+
+def test_takeoff_altitude_below_home_is_accepted_as_px4_does(bridge_and_gcs):
+    """PX4 navigator takeoff.cpp: a NAV_TAKEOFF altitude below the current one is raised to it
+    ("Already higher than takeoff altitude"), the command is not refused."""
+    _bridge, peer = bridge_and_gcs
+    deadline = time.monotonic() + 15
+    while time.monotonic() < deadline:  # wait for the estimate (pre-arm checks)
+        st = peer.wait_for("SYS_STATUS", 2)
+        prearm = mavlink.MAV_SYS_STATUS_PREARM_CHECK
+        if st is not None and st.onboard_control_sensors_health & prearm:
+            break
+    assert peer.command(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1).result == 0
+    ack = peer.command(mavlink.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, float("nan"), float("nan"),
+                       float("nan"), PX4_SITL_HOME.alt_m - 3.0)
+    assert ack.result == mavlink.MAV_RESULT_ACCEPTED
+    text = peer.wait_for("STATUSTEXT", 3, lambda m: "Already higher" in m.text,
+                         since=peer.last_sent_t)
+    assert text is not None
+    assert peer.command(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 0, 21196).result == 0

@@ -13,6 +13,9 @@ from contract.modes import FlightMode
 from sim_bridge.autopilot.outcomes import ACCEPTED, CommandOutcome, Severity
 from sim_bridge.control import flight_tasks
 
+_STICK_MODES = frozenset({FlightMode.MANUAL, FlightMode.ALTCTL, FlightMode.POSCTL,
+                          FlightMode.ACRO, FlightMode.STABILIZED})
+
 
 class Arming:
     """Arming state and rules, mixed into ``Autopilot`` (its mode machine is the host).
@@ -50,8 +53,10 @@ class Arming:
         remaining = getattr(core.battery, "remaining", None)
         if remaining is not None and remaining < self._param("BAT_CRIT_THR"):
             reasons.append(f"battery {100 * remaining:.0f} % below critical threshold")
-        if self._mode in (FlightMode.LAND, FlightMode.RTL, FlightMode.TAKEOFF):
+        if self._mode in (FlightMode.LAND, FlightMode.RTL):
             reasons.append(f"mode {self._mode.name} is not armable")
+        if self._mode in _STICK_MODES and not self._manual_control_ok():
+            reasons.append(f"mode {self._mode.name} needs manual control input")
         if self._mode is FlightMode.MISSION and not self._mission:
             reasons.append("mission mode without a mission")
         return reasons
@@ -81,7 +86,14 @@ class Arming:
         self._say(Severity.INFO, "Armed by external command")
         if self._mode is FlightMode.MISSION:
             self._mission_begin()
+        elif self._mode is FlightMode.TAKEOFF:
+            # PX4 (UserModeIntention isTakeOffIntended): arming in Takeoff takes off
+            self.takeoff(now_s)
         return ACCEPTED
+
+    def _manual_control_ok(self) -> bool:
+        """Manual control input (RC or MAVLink MANUAL_CONTROL) is present (none yet)."""
+        return False
 
     def _forget_core_flight(self) -> None:
         """A new arming starts a new flight for the core's land detector too.

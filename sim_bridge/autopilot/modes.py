@@ -29,9 +29,11 @@ position/velocity setpoints, with a valid estimate; offboard loss after COM_OF_L
 COM_OBL_RC_ACT; GCS heartbeat loss
 after COM_DL_LOSS_T runs NAV_DLL_ACT unless the mode is excepted by COM_DLL_EXCEPT; the
 geofence (GF_MAX_HOR_DIST, GF_MAX_VER_DIST around home) runs GF_ACTION; battery thresholds
-run COM_LOW_BAT_ACT. There is no RC in the simulator, so the stick-driven modes (Manual,
-Stabilized, Acro, Altitude, Position) are refused, and a failsafe action that names one of
-them holds position, as PX4 does when it has no sticks to fall back on.
+run COM_LOW_BAT_ACT. Disarmed, any mode change is accepted (``UserModeIntention.cpp``) and
+arming checks what the mode needs; arming in Takeoff takes off. The stick-driven modes
+(Manual, Stabilized, Acro, Altitude, Position) need manual control input, and a failsafe
+action that names one of them holds position, as PX4 does with no sticks to fall back on.
+A takeoff below the current altitude holds it ("Already higher than takeoff altitude").
 """
 
 from __future__ import annotations
@@ -63,6 +65,12 @@ STICK_MODES = frozenset(
         FlightMode.STABILIZED,
     }
 )
+
+FLOWN_MODES = STICK_MODES | {
+    FlightMode.HOLD, FlightMode.TAKEOFF, FlightMode.LAND, FlightMode.RTL, FlightMode.MISSION,
+    FlightMode.OFFBOARD, FlightMode.ORBIT,
+}
+"""Modes this simulator implements (PX4's others, e.g. Precland, Follow Me, are denied)."""
 
 
 class SimCoreLike(Protocol):
@@ -197,7 +205,12 @@ class Autopilot(Arming, Offboard, Failsafes, MissionFlight):
     # Commands
 
     def takeoff(self, now_s: float, alt_m: float | None = None) -> CommandOutcome:
-        """Switch to AUTO_TAKEOFF and climb to ``alt_m`` above home (MIS_TAKEOFF_ALT if None)."""
+        """Switch to AUTO_TAKEOFF and climb to ``alt_m`` above home (MIS_TAKEOFF_ALT if None).
+
+        PX4 navigator ``takeoff.cpp``: no altitude -> "Using default takeoff altitude"
+        (MIS_TAKEOFF_ALT); an altitude below the current one is raised to it ("Already higher
+        than takeoff altitude", the vehicle does not go down) instead of being refused.
+        """
         if not self._armed:
             return self._deny("Takeoff denied: vehicle not armed")
         if not self.core.estimate_valid:
@@ -205,8 +218,11 @@ class Autopilot(Arming, Offboard, Failsafes, MissionFlight):
         target = alt_m
         if target is None or not math.isfinite(target):
             target = self._param("MIS_TAKEOFF_ALT")
-        if target <= 0:
-            return self._deny(f"Takeoff denied: takeoff altitude {target:.1f} m must be > 0")
+            self._say(Severity.INFO, f"Using default takeoff altitude: {target:.1f} m")
+        here = float(self._home_ned[2] - self.core.estimate.pos_ned_m[2])
+        if target < here:
+            target = here
+            self._say(Severity.CRITICAL, "Already higher than takeoff altitude")
         self._enter(FlightMode.TAKEOFF)
         self._start_task(flight_tasks.Takeoff(alt_m=target))
         self._say(Severity.INFO, f"Takeoff to {target:.1f} m above home")
@@ -232,13 +248,24 @@ class Autopilot(Arming, Offboard, Failsafes, MissionFlight):
         return ACCEPTED
 
     def goto(self, now_s: float, position_ned_m: tuple[float, float, float],
-             yaw_rad: float | None = None) -> CommandOutcome:
-        """Fly to a point and hold there (PX4's DO_REPOSITION: Hold at a new position)."""
+             yaw_rad: float | None = None, speed_m_s: float | None = None) -> CommandOutcome:
+        """Fly to a point and hold there (PX4's DO_REPOSITION: Hold at a new position).
+
+        Horizontal speed ``speed_m_s`` if given and > 0, else MPC_XY_CRUISE (FlightTaskAuto's
+        cruise speed), never above MPC_XY_VEL_MAX.
+        """
         if not self._armed or self.core.landed:
             return self._deny("Reposition denied: vehicle not flying")
         if not all(math.isfinite(v) for v in position_ned_m):
             return self._deny("Reposition denied: position not finite")
-        return self.hold(now_s, position_ned_m, yaw_rad)
+        cruise = self._param("MPC_XY_CRUISE")
+        if speed_m_s is not None and math.isfinite(speed_m_s) and speed_m_s > 0:
+            cruise = speed_m_s
+        cruise = min(cruise, self._param("MPC_XY_VEL_MAX"))
+        self._enter(FlightMode.HOLD)
+        target = tuple(float(v) for v in position_ned_m)
+        self._start_task(flight_tasks.Goto(target, cruise_m_s=cruise, yaw_rad=yaw_rad))
+        return ACCEPTED
 
     def rtl(self, now_s: float) -> CommandOutcome:
         """Switch to AUTO_RTL: climb to RTL_RETURN_ALT, fly home, descend, land, disarm."""
@@ -252,16 +279,26 @@ class Autopilot(Arming, Offboard, Failsafes, MissionFlight):
         return ACCEPTED
 
     def set_mode(self, now_s: float, main_mode: int, sub_mode: int = 0) -> CommandOutcome:
-        """Mode change by PX4 (main, sub) numbers, as DO_SET_MODE requests it."""
+        """Mode change by PX4 (main, sub) numbers, as DO_SET_MODE requests it.
+
+        Disarmed, any mode is accepted (PX4 ``UserModeIntention.cpp``: "Always allow mode
+        change while disarmed"); what it needs is checked when arming. Armed, the mode must be
+        able to run now.
+        """
         mode = FlightMode.from_px4(main_mode, sub_mode)
-        if mode is None:
+        if mode is None or mode is FlightMode.UNKNOWN:
             return self._deny(f"Mode change denied: unknown mode {main_mode}/{sub_mode}")
+        if mode not in FLOWN_MODES:
+            return self._deny(f"Mode change to {mode.name} denied: not available")
+        if not self._armed:
+            if mode is FlightMode.MISSION and self._mission:
+                return self.start_mission(now_s)
+            self._enter(mode)
+            return ACCEPTED
         if mode is self._mode and mode is not FlightMode.OFFBOARD:
             return ACCEPTED
         if mode in STICK_MODES:
-            return self._deny(
-                f"Mode change to {mode.name} denied: no manual control input (RC) in the simulator"
-            )
+            return self._enter_stick_mode(now_s, mode)
         if mode is FlightMode.HOLD:
             return self.hold(now_s)
         if mode is FlightMode.TAKEOFF:
@@ -275,6 +312,29 @@ class Autopilot(Arming, Offboard, Failsafes, MissionFlight):
         if mode is FlightMode.OFFBOARD:
             return self._enter_offboard(now_s)
         return self._deny(f"Mode change to {mode.name} denied: not available")
+
+    def set_base_mode(self, now_s: float, base_mode: int) -> CommandOutcome:
+        """DO_SET_MODE without CUSTOM_MODE_ENABLED: PX4's commander maps the plain flags.
+
+        AUTO -> Mission; MANUAL_INPUT with GUIDED -> Position, with STABILIZE -> Stabilized,
+        alone -> Manual; no mode flag: nothing changes (accepted), as PX4 does.
+        """
+        auto, manual, guided, stabilize = 4, 64, 8, 16  # MAV_MODE_FLAG bits
+        if base_mode & auto:
+            return self.set_mode(now_s, *FlightMode.MISSION.value)
+        if base_mode & manual:
+            if base_mode & guided:
+                return self.set_mode(now_s, *FlightMode.POSCTL.value)
+            if base_mode & stabilize:
+                return self.set_mode(now_s, *FlightMode.STABILIZED.value)
+            return self.set_mode(now_s, *FlightMode.MANUAL.value)
+        return ACCEPTED
+
+    def _enter_stick_mode(self, now_s: float, mode: FlightMode) -> CommandOutcome:
+        """Position/Altitude/Stabilized/Manual/Acro need manual control input (sticks)."""
+        return self._deny(
+            f"Mode change to {mode.name} denied: no manual control input (RC) in the simulator"
+        )
 
     def set_home(self, now_s: float, position_ned_m: tuple[float, float, float] | None = None
                  ) -> CommandOutcome:

@@ -1,4 +1,4 @@
-"""Auto behaviours (PX4 flight tasks): takeoff, hold, land, return to launch.
+"""Auto behaviours (PX4 flight tasks): takeoff, hold, goto, land, return to launch.
 
 A task turns the vehicle's estimate into a setpoint at the outer-loop rate: `update(ctx)`
 returns a Setpoint; `done` tells whether it finished (a finished task keeps producing a
@@ -131,6 +131,39 @@ class Hold:
         if self.yaw_rad is None:
             self.yaw_rad = ctx.yaw_rad
         return PositionSetpoint(self.position_ned_m, None, None, self.yaw_rad)
+
+
+class Goto:
+    """Fly to a point at a cruise speed and hold there (PX4 DO_REPOSITION / FlightTaskAuto).
+
+    Far from the target the horizontal setpoint tracks the estimate with a velocity
+    feed-forward of ``cruise_m_s`` toward the target (MPC_XY_CRUISE when None), as RTL's return
+    leg does; within ``cruise_m_s / MPC_XY_P`` of it, plain position control onto the target.
+    Never done by itself: it holds until replaced.
+    """
+
+    disarm_when_done = False
+
+    def __init__(self, position_ned_m: Vec3, cruise_m_s: float | None = None,
+                 yaw_rad: float | None = None):
+        self.position_ned_m = position_ned_m
+        self.cruise_m_s = cruise_m_s
+        self.yaw_rad = yaw_rad
+        self.done = False
+
+    def update(self, ctx: TaskContext) -> Setpoint:
+        """Cruise toward the target, then hold it."""
+        if self.yaw_rad is None:
+            self.yaw_rad = ctx.yaw_rad
+        n, e, d = self.position_ned_m
+        cruise = (self.cruise_m_s if self.cruise_m_s is not None
+                  else param_value(ctx.params, "MPC_XY_CRUISE"))
+        dn, de = n - ctx.pos_ned_m[0], e - ctx.pos_ned_m[1]
+        dist = math.hypot(dn, de)
+        if dist * param_value(ctx.params, "MPC_XY_P") <= cruise:
+            return PositionSetpoint(self.position_ned_m, None, None, self.yaw_rad)
+        ff = (dn / dist * cruise, de / dist * cruise, 0.0)
+        return PositionSetpoint((ctx.pos_ned_m[0], ctx.pos_ned_m[1], d), ff, None, self.yaw_rad)
 
 
 class Land:

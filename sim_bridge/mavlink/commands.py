@@ -109,8 +109,7 @@ class CommandHandler:
             return ap.hold(now)
         if command == m.MAV_CMD_DO_SET_MODE:
             if not int(p[0]) & m.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED:
-                return CommandOutcome(CommandResult.DENIED,
-                                      "DO_SET_MODE without CUSTOM_MODE_ENABLED is not supported")
+                return ap.set_base_mode(now, int(p[0]))  # PX4 maps the plain base-mode flags
             return ap.set_mode(now, int(p[1]), int(p[2]))
         if command == m.MAV_CMD_MISSION_START:
             first = int(p[0]) if math.isfinite(p[0]) and p[0] > 0 else None
@@ -159,7 +158,8 @@ class CommandHandler:
                                  mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT)
             down = (ap.home_ned_m[2] - alt) if relative else (self.origin.alt_m - alt)
         yaw = math.radians(p[3]) if math.isfinite(p[3]) else None
-        return ap.goto(now, (north, east, down), yaw)
+        speed = p[0] if math.isfinite(p[0]) and p[0] > 0 else None  # param1: ground speed
+        return ap.goto(now, (north, east, down), yaw, speed)
 
     def _request_message(self, link: Link, msg_id: int) -> CommandOutcome:
         if msg_id == mavlink.MAVLINK_MSG_ID_AUTOPILOT_VERSION:

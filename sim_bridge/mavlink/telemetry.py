@@ -16,6 +16,8 @@ import numpy as np
 
 from contract.frames import quat_to_euler, yaw_of
 from contract.geodetic import GeodeticOrigin, ned_to_geodetic
+from contract.modes import FlightMode
+from contract.setpoints import RateSetpoint, ThrustMomentSetpoint
 from sim_bridge.autopilot import Autopilot
 from sim_bridge.mavlink.dialect import mavlink
 from sim_bridge.mavlink.links import Link
@@ -85,6 +87,32 @@ def _u16(x: int) -> int:
     return max(0, min(65535, int(x)))
 
 
+def _control_mode_flags(mode: FlightMode, offboard_sp: object) -> int:
+    """HEARTBEAT base_mode flags from the control mode (PX4 ``HEARTBEAT.hpp``).
+
+    MANUAL_INPUT when sticks drive the mode; STABILIZE when attitude is controlled; AUTO
+    (with GUIDED and STABILIZE) for AUTO_* modes only. Offboard is not auto: 145 armed
+    with attitude control (position, velocity, attitude setpoints), 129 for rates or
+    thrust/torque.
+    """
+    m = mavlink
+    main = mode.main_mode
+    if main == 4:  # AUTO_*
+        return (m.MAV_MODE_FLAG_AUTO_ENABLED | m.MAV_MODE_FLAG_GUIDED_ENABLED
+                | m.MAV_MODE_FLAG_STABILIZE_ENABLED)
+    if mode is FlightMode.OFFBOARD:
+        if isinstance(offboard_sp, RateSetpoint | ThrustMomentSetpoint):
+            return 0
+        return m.MAV_MODE_FLAG_STABILIZE_ENABLED
+    if mode is FlightMode.ORBIT:
+        return m.MAV_MODE_FLAG_STABILIZE_ENABLED
+    if mode is FlightMode.ACRO:
+        return m.MAV_MODE_FLAG_MANUAL_INPUT_ENABLED
+    if main in (1, 2, 3, 7):  # MANUAL, ALTCTL, POSCTL, STABILIZED
+        return m.MAV_MODE_FLAG_MANUAL_INPUT_ENABLED | m.MAV_MODE_FLAG_STABILIZE_ENABLED
+    return 0
+
+
 class TelemetryBuilder:
     """Builds each streamed message from the core, the autopilot and the endpoint's counters.
 
@@ -128,10 +156,7 @@ class TelemetryBuilder:
         base = m.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
         if ap.armed:
             base |= m.MAV_MODE_FLAG_SAFETY_ARMED
-        mode = ap.mode
-        if mode.main_mode in (4, 6):
-            base |= (m.MAV_MODE_FLAG_AUTO_ENABLED | m.MAV_MODE_FLAG_GUIDED_ENABLED
-                     | m.MAV_MODE_FLAG_STABILIZE_ENABLED)
+        base |= _control_mode_flags(ap.mode, ap.last_offboard_setpoint)
         if ap.in_failsafe:
             status = m.MAV_STATE_CRITICAL
         elif ap.armed:
