@@ -164,6 +164,15 @@ _TABLE: list[ParamMeta] = [
     # Airframe, control allocation, identity.
     _i("SYS_AUTOSTART", 0, 0, 9999999, "", "Airframe script id run at boot"),
     _i("MAV_TYPE", 0, 0, 27, "", "MAVLink vehicle type (13 hexarotor)"),
+    # Always present on PX4 (ground stations read them): identity, HITL, logging, failures.
+    _i("MAV_SYS_ID", 1, 1, 250, "", "MAVLink system ID (SITL instance i: 1 + i)"),
+    _i("SYS_HITL", 0, -1, 2, "", "HITL/SIH mode (-1 external HITL, 0 off, 1 HITL, 2 SIH)",
+       (-1, 0, 1, 2)),
+    _i("SDLOG_MODE", 0, -1, 4, "", "Logging mode (-1 off, 0 armed until disarm, 1 boot "
+       "until disarm, 2 boot until shutdown, 3 AUX1, 4 first arm until shutdown)",
+       (-1, 0, 1, 2, 3, 4)),
+    _i("SYS_FAILURE_EN", 0, 0, 1, "", "Enable failure injection (MAV_CMD_INJECT_FAILURE)",
+       (0, 1)),
     _i("SYS_HAS_MAG", 1, 0, 4, "", "Number of magnetometers required"),
     _i("CA_AIRFRAME", 0, 0, None, "", "Control allocation airframe (0 multirotor)"),
     _i("CA_ROTOR_COUNT", 0, 0, 12, "", "Number of rotors", tuple(range(13))),

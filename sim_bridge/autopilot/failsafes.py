@@ -43,6 +43,11 @@ class Failsafes:
         self._position_lost = False
 
     @property
+    def geofence_breached(self) -> bool:
+        """The vehicle is outside GF_MAX_HOR_DIST / GF_MAX_VER_DIST around home now."""
+        return self._geofence_breached
+
+    @property
     def in_failsafe(self) -> bool:
         """A failsafe action is in force (cleared by the next mode the user commands)."""
         return self._failsafe_reason is not None

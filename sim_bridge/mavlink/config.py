@@ -97,6 +97,8 @@ def build_core(config: BridgeConfig) -> Any:
 
     params = load_param_file(config.params_file) if config.params_file else load_vehicle_params(
         config.vehicle)
+    if "MAV_SYS_ID" in params:
+        params.set("MAV_SYS_ID", config.sysid)  # PX4 SITL: instance i is system 1 + i
     world = load_world(config.world_file) if config.world_file else None
     return SimCore(vehicle=config.vehicle, params=params, world=world, seed=config.seed,
                    physics_hz=config.physics_hz)

@@ -112,8 +112,10 @@ class ParamProtocol:
         name = _param_name(msg.param_id)
         log.info("%s: PARAM_SET %s = %r (type %d) from %d/%d", link.name, name, msg.param_value,
                  msg.param_type, msg.get_srcSystem(), msg.get_srcComponent())
-        if name not in params:
-            self.outbox.statustext(Severity.ERROR, f"Param set refused: unknown parameter {name}")
+        if name not in params:  # PX4 mavlink_parameters.cpp: PARAM_ERROR DOES_NOT_EXIST
+            link.send(mavlink.MAVLink_param_error_message(
+                msg.get_srcSystem(), msg.get_srcComponent(), name.encode(), -1,
+                mavlink.MAV_PARAM_ERROR_DOES_NOT_EXIST))
             return
         ptype = params.type_of(name)
         if msg.param_type != int(ptype):

@@ -34,6 +34,7 @@ SENSOR_BITS: dict[str, int] = {
 RC_BIT = mavlink.MAV_SYS_STATUS_SENSOR_RC_RECEIVER
 PREARM_BIT = mavlink.MAV_SYS_STATUS_PREARM_CHECK
 BATTERY_BIT = mavlink.MAV_SYS_STATUS_SENSOR_BATTERY
+GEOFENCE_BIT = mavlink.MAV_SYS_STATUS_GEOFENCE
 CONTROL_BITS = (
     mavlink.MAV_SYS_STATUS_SENSOR_ANGULAR_RATE_CONTROL
     | mavlink.MAV_SYS_STATUS_SENSOR_ATTITUDE_STABILIZATION
@@ -176,8 +177,10 @@ class TelemetryBuilder:
 
     def _msg_sys_status(self):
         core = self.core
-        present = RC_BIT | PREARM_BIT | BATTERY_BIT | CONTROL_BITS
+        present = RC_BIT | PREARM_BIT | BATTERY_BIT | CONTROL_BITS | GEOFENCE_BIT
         health = RC_BIT | BATTERY_BIT | CONTROL_BITS
+        if not self.autopilot.geofence_breached:
+            health |= GEOFENCE_BIT  # PX4 SYS_STATUS.hpp: the geofence health component
         for bit in SENSOR_BITS.values():
             present |= bit
         sensors = core.sensors_healthy
