@@ -18,6 +18,7 @@ from contract.geodetic import GeodeticOrigin, geodetic_to_ned
 from sim_bridge.autopilot import Autopilot, CommandOutcome, CommandResult, Severity
 from sim_bridge.mavlink.dialect import mavlink
 from sim_bridge.mavlink.links import Link, Outbox
+from sim_bridge.mavlink.protocol_version import MSG_ID_PROTOCOL_VERSION
 from sim_bridge.mavlink.streams import STREAM_NAMES
 from sim_bridge.mavlink.telemetry import TelemetryBuilder
 
@@ -140,6 +141,9 @@ class CommandHandler:
         if command == m.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES:
             link.send(self.telemetry.autopilot_version())
             return accepted
+        if command == m.MAV_CMD_REQUEST_PROTOCOL_VERSION:
+            link.send(self.telemetry.protocol_version())
+            return accepted
         if command == m.MAV_CMD_GET_HOME_POSITION:
             link.send(self.telemetry.build("HOME_POSITION"))
             return accepted
@@ -164,6 +168,8 @@ class CommandHandler:
     def _request_message(self, link: Link, msg_id: int) -> CommandOutcome:
         if msg_id == mavlink.MAVLINK_MSG_ID_AUTOPILOT_VERSION:
             link.send(self.telemetry.autopilot_version())
+        elif msg_id == MSG_ID_PROTOCOL_VERSION:
+            link.send(self.telemetry.protocol_version())
         elif msg_id in STREAM_NAMES:
             link.send(self.telemetry.build(STREAM_NAMES[msg_id]))
         elif msg_id == mavlink.MAVLINK_MSG_ID_MESSAGE_INTERVAL:

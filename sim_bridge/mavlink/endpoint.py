@@ -13,7 +13,7 @@ clock); telemetry is scheduled on the wall clock per link and message. Message t
 
 This module composes the rooms: ``links`` (transports), ``streams`` (schedules),
 ``telemetry`` (message builders), ``commands`` (COMMAND_LONG/INT + ACK), ``offboard``
-(setpoint messages), ``params`` and ``missions`` (their protocols).
+(setpoint messages), ``params``, ``missions`` and ``ftp`` (their protocols).
 """
 
 from __future__ import annotations
@@ -31,6 +31,7 @@ from sim_bridge.autopilot import Autopilot, Severity
 from sim_bridge.mavlink.commands import CommandHandler
 from sim_bridge.mavlink.config import BridgeConfig, BridgeConfigError, build_core, parse_serial
 from sim_bridge.mavlink.dialect import COMP_ID, mavlink
+from sim_bridge.mavlink.ftp import FtpServer
 from sim_bridge.mavlink.links import Link, Outbox, SerialLink, UdpLink
 from sim_bridge.mavlink.missions import MissionProtocol
 from sim_bridge.mavlink.offboard import OffboardDecoder
@@ -94,6 +95,7 @@ class MavlinkBridge:
         self.param_protocol = ParamProtocol(self.core, self.outbox)
         self.missions = MissionProtocol(self.autopilot, self.outbox,
                                         lambda: self.telemetry.build("MISSION_CURRENT"))
+        self.ftp = FtpServer()
         self._handler_table = self._build_handlers()
 
     @property
@@ -228,7 +230,8 @@ class MavlinkBridge:
             m.MAVLINK_MSG_ID_SYSTEM_TIME: self._on_ignored,
             m.MAVLINK_MSG_ID_MANUAL_CONTROL: self._on_ignored,
         }
-        for room in (self.commands, self.offboard, self.param_protocol, self.missions):
+        for room in (self.commands, self.offboard, self.param_protocol, self.missions,
+                     self.ftp):
             table.update(room.handlers())
         return table
 

@@ -1,4 +1,9 @@
-"""The MAVLink mission protocol (mission type MISSION only) and mission progress reports.
+"""The MAVLink mission protocol (mission, geofence and rally types) and mission progress reports.
+
+Mission items go to the autopilot (which validates and flies them); geofence (type 1: PX4's
+MAV_CMD_NAV_FENCE_* items) and rally (type 2: MAV_CMD_NAV_RALLY_POINT) uploads are checked
+for their item kinds and stored, as PX4's ``mavlink_mission.cpp`` stores them in dataman,
+and downloaded back unchanged.
 
 Upload: MISSION_COUNT -> MISSION_REQUEST_INT per item (re-requested after
 ``MISSION_RETRY_S``, cancelled after ``MISSION_MAX_RETRIES``) -> MISSION_ACK with the
@@ -24,6 +29,10 @@ log = logging.getLogger("sim_bridge.mavlink")
 MISSION_RETRY_S = 0.5
 MISSION_MAX_RETRIES = 5
 MISSION_MAX_ITEMS = 1000
+FENCE_COMMANDS = frozenset({5000, 5001, 5002, 5003, 5004})
+"""MAV_CMD_NAV_FENCE_RETURN_POINT, _POLYGON_VERTEX_INCLUSION/_EXCLUSION, _CIRCLE_INCL/EXCL."""
+RALLY_COMMANDS = frozenset({5100})
+"""MAV_CMD_NAV_RALLY_POINT."""
 
 Handler = Callable[[Link, Any, float], None]
 
@@ -53,6 +62,14 @@ class MissionProtocol:
         self.build_current = build_current
         self._uploads: dict[Link, MissionUpload] = {}
         self._last_current: tuple[int, int] | None = None
+        self.stored: dict[int, list[MissionItem]] = {
+            mavlink.MAV_MISSION_TYPE_FENCE: [], mavlink.MAV_MISSION_TYPE_RALLY: []}
+        """The geofence (1) and rally (2) items as uploaded."""
+
+    def _items_of(self, mtype: int) -> list[MissionItem] | None:
+        if mtype == mavlink.MAV_MISSION_TYPE_MISSION:
+            return list(self.autopilot.mission_items)
+        return self.stored.get(mtype)
 
     def handlers(self) -> dict[int, Handler]:
         """Message id -> handler for the mission messages."""
@@ -75,13 +92,13 @@ class MissionProtocol:
         peer = (msg.get_srcSystem(), msg.get_srcComponent())
         mtype = getattr(msg, "mission_type", 0)
         log.info("%s: MISSION_COUNT %d (type %d) from %d/%d", link.name, msg.count, mtype, *peer)
-        if mtype != mavlink.MAV_MISSION_TYPE_MISSION:
+        if self._items_of(mtype) is None:
             link.send(mavlink.MAVLink_mission_ack_message(
                 peer[0], peer[1], mavlink.MAV_MISSION_UNSUPPORTED, mtype))
             return
         if msg.count == 0:
             self._uploads.pop(link, None)
-            self.autopilot.clear_mission()
+            self._clear(mtype)
             link.send(mavlink.MAVLink_mission_ack_message(
                 peer[0], peer[1], mavlink.MAV_MISSION_ACCEPTED, mtype))
             return
@@ -123,6 +140,9 @@ class MissionProtocol:
             self._request_item(link, len(up.items), now)
             return
         del self._uploads[link]
+        if up.mission_type in self.stored:
+            self._store(link, up, peer)
+            return
         try:
             self.autopilot.set_mission(up.items)
         except MissionUploadError as exc:
@@ -135,6 +155,29 @@ class MissionProtocol:
         link.send(mavlink.MAVLink_mission_ack_message(
             peer[0], peer[1], mavlink.MAV_MISSION_ACCEPTED, up.mission_type))
         self._last_current = None
+
+    def _store(self, link: Link, up: MissionUpload, peer: tuple[int, int]) -> None:
+        """A finished geofence or rally upload: item kinds checked, then stored."""
+        allowed = FENCE_COMMANDS if up.mission_type == mavlink.MAV_MISSION_TYPE_FENCE else (
+            RALLY_COMMANDS)
+        bad = [it.seq for it in up.items if it.command not in allowed]
+        if bad:
+            log.warning("%s: type %d upload has foreign items %s", link.name, up.mission_type,
+                        bad)
+            link.send(mavlink.MAVLink_mission_ack_message(
+                peer[0], peer[1], mavlink.MAV_MISSION_UNSUPPORTED, up.mission_type))
+            return
+        self.stored[up.mission_type] = list(up.items)
+        log.info("%s: %d items of type %d stored", link.name, len(up.items), up.mission_type)
+        link.send(mavlink.MAVLink_mission_ack_message(
+            peer[0], peer[1], mavlink.MAV_MISSION_ACCEPTED, up.mission_type))
+
+    def _clear(self, mtype: int) -> None:
+        if mtype in (mavlink.MAV_MISSION_TYPE_MISSION, mavlink.MAV_MISSION_TYPE_ALL):
+            self.autopilot.clear_mission()
+        for kind in self.stored:
+            if mtype in (kind, mavlink.MAV_MISSION_TYPE_ALL):
+                self.stored[kind] = []
 
     def service(self, link: Link, now: float) -> None:
         """Re-request a missing item after MISSION_RETRY_S; cancel after MISSION_MAX_RETRIES."""
@@ -153,24 +196,25 @@ class MissionProtocol:
 
     # -- download and management
     def on_request_list(self, link: Link, msg: Any, now: float) -> None:
-        """MISSION_REQUEST_LIST: the item count (0 for other mission types)."""
+        """MISSION_REQUEST_LIST: the item count of that mission type."""
         mtype = getattr(msg, "mission_type", 0)
-        is_mission = mtype == mavlink.MAV_MISSION_TYPE_MISSION
-        count = len(self.autopilot.mission_items) if is_mission else 0
+        items = self._items_of(mtype)
+        count = len(items) if items is not None else 0
         link.send(mavlink.MAVLink_mission_count_message(
             msg.get_srcSystem(), msg.get_srcComponent(), count, mtype))
 
     def on_request(self, link: Link, msg: Any, now: float) -> None:
         """MISSION_REQUEST(_INT): the item, in the float or int form asked for."""
-        items = self.autopilot.mission_items
         mtype = getattr(msg, "mission_type", 0)
-        if mtype != mavlink.MAV_MISSION_TYPE_MISSION or not 0 <= msg.seq < len(items):
+        items = self._items_of(mtype) or []
+        if not 0 <= msg.seq < len(items):
             link.send(mavlink.MAVLink_mission_ack_message(
                 msg.get_srcSystem(), msg.get_srcComponent(), mavlink.MAV_MISSION_INVALID_SEQUENCE,
                 mtype))
             return
         it = items[msg.seq]
-        current = 1 if msg.seq == self.autopilot.mission_current else 0
+        current = int(mtype == mavlink.MAV_MISSION_TYPE_MISSION
+                      and msg.seq == self.autopilot.mission_current)
         if msg.get_msgId() == mavlink.MAVLINK_MSG_ID_MISSION_REQUEST:
             out = mavlink.MAVLink_mission_item_message(
                 msg.get_srcSystem(), msg.get_srcComponent(), it.seq, it.frame, it.command, current,
@@ -193,8 +237,7 @@ class MissionProtocol:
         mtype = getattr(msg, "mission_type", 0)
         log.info("%s: MISSION_CLEAR_ALL (type %d) from %d/%d", link.name, mtype,
                  msg.get_srcSystem(), msg.get_srcComponent())
-        if mtype in (mavlink.MAV_MISSION_TYPE_MISSION, mavlink.MAV_MISSION_TYPE_ALL):
-            self.autopilot.clear_mission()
+        self._clear(mtype)
         link.send(mavlink.MAVLink_mission_ack_message(
             msg.get_srcSystem(), msg.get_srcComponent(), mavlink.MAV_MISSION_ACCEPTED, mtype))
 

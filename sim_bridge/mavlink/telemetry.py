@@ -21,6 +21,7 @@ from contract.setpoints import RateSetpoint, ThrustMomentSetpoint
 from sim_bridge.autopilot import Autopilot
 from sim_bridge.mavlink.dialect import mavlink
 from sim_bridge.mavlink.links import Link
+from sim_bridge.mavlink.protocol_version import ProtocolVersionMessage
 
 GRAVITY_M_S2 = 9.80665
 
@@ -53,7 +54,15 @@ CAPABILITIES = (
     | mavlink.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_LOCAL_NED
     | mavlink.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_GLOBAL_INT
     | mavlink.MAV_PROTOCOL_CAPABILITY_FLIGHT_TERMINATION
+    | mavlink.MAV_PROTOCOL_CAPABILITY_MAVLINK2
+    | mavlink.MAV_PROTOCOL_CAPABILITY_MISSION_FENCE
+    | mavlink.MAV_PROTOCOL_CAPABILITY_MISSION_RALLY
+    | mavlink.MAV_PROTOCOL_CAPABILITY_FTP
 )
+"""What PX4's ``mavlink_main.cpp`` announces (QGC enables rally only with MAVLINK2)."""
+GIT_HASH = bytes.fromhex("5354524d4c474353")
+"""flight/middleware/os custom version: 8 bytes of a git hash in PX4 (non-zero; ours is a
+fixed tag, "STRMLGCS", since the simulator is not built from PX4's tree)."""
 FLIGHT_SW_VERSION = (1 << 24) | (15 << 16) | (0 << 8) | 255  # reported as PX4 v1.15.0 release
 
 
@@ -348,5 +357,9 @@ class TelemetryBuilder:
         """AUTOPILOT_VERSION (capabilities, PX4 v1.15.0, a uid from the sysid)."""
         uid = 0x5354524D4C000000 | self.sysid
         return mavlink.MAVLink_autopilot_version_message(
-            CAPABILITIES, FLIGHT_SW_VERSION, 0, 0, 0, [0] * 8, [0] * 8, [0] * 8, 0, 0, uid,
-            [0] * 18)
+            CAPABILITIES, FLIGHT_SW_VERSION, FLIGHT_SW_VERSION, FLIGHT_SW_VERSION, 0,
+            list(GIT_HASH), list(GIT_HASH), list(GIT_HASH), 0, 0, uid, [0] * 18)
+
+    def protocol_version(self):
+        """PROTOCOL_VERSION: MAVLink 2.0 (version 200, min 100, max 200), as PX4 answers."""
+        return ProtocolVersionMessage(200, 100, 200, bytes(8), GIT_HASH)
