@@ -57,6 +57,10 @@ class Arming:
             reasons.append(f"mode {self._mode.name} is not armable")
         if self._mode in _STICK_MODES and not self._manual_control_ok():
             reasons.append(f"mode {self._mode.name} needs manual control input")
+        if self._mode in _STICK_MODES - {FlightMode.POSCTL}:
+            reasons.append(f"mode {self._mode.name} is not simulated")
+        if self._mode is FlightMode.ORBIT:
+            reasons.append("mode ORBIT is not armable")
         if self._mode is FlightMode.MISSION and not self._mission:
             reasons.append("mission mode without a mission")
         return reasons
@@ -89,11 +93,9 @@ class Arming:
         elif self._mode is FlightMode.TAKEOFF:
             # PX4 (UserModeIntention isTakeOffIntended): arming in Takeoff takes off
             self.takeoff(now_s)
+        elif self._mode is FlightMode.POSCTL:
+            self._enter_stick_mode(now_s, FlightMode.POSCTL)
         return ACCEPTED
-
-    def _manual_control_ok(self) -> bool:
-        """Manual control input (RC or MAVLink MANUAL_CONTROL) is present (none yet)."""
-        return False
 
     def _forget_core_flight(self) -> None:
         """A new arming starts a new flight for the core's land detector too.

@@ -51,6 +51,7 @@ from contract.setpoints import Setpoint
 from contract.state import VehicleState
 from sim_bridge.autopilot.arming import Arming
 from sim_bridge.autopilot.failsafes import Failsafes
+from sim_bridge.autopilot.manual import ManualControl
 from sim_bridge.autopilot.mission_flight import MissionFlight
 from sim_bridge.autopilot.offboard import Offboard
 from sim_bridge.autopilot.outcomes import ACCEPTED, CommandOutcome, CommandResult, Severity
@@ -105,7 +106,7 @@ class SimCoreLike(Protocol):
     def set_task(self, task: Any) -> None: ...
 
 
-class Autopilot(Arming, Offboard, Failsafes, MissionFlight):
+class Autopilot(Arming, Offboard, Failsafes, MissionFlight, ManualControl):
     """PX4-like flight-mode machine and failsafes driving a ``SimCore``.
 
     core: the simulator (sim_bridge.core.SimCore or anything with its interface);
@@ -135,6 +136,7 @@ class Autopilot(Arming, Offboard, Failsafes, MissionFlight):
         self._init_arming()
         self._init_offboard()
         self._init_failsafes()
+        self._init_manual()
         self._task: Any = None
         self._init_mission()
         self._last_tick_sim_s: float | None = None
@@ -311,6 +313,8 @@ class Autopilot(Arming, Offboard, Failsafes, MissionFlight):
             return self.start_mission(now_s)
         if mode is FlightMode.OFFBOARD:
             return self._enter_offboard(now_s)
+        if mode is FlightMode.ORBIT:
+            return self._deny("Mode change to ORBIT denied: use MAV_CMD_DO_ORBIT")
         return self._deny(f"Mode change to {mode.name} denied: not available")
 
     def set_base_mode(self, now_s: float, base_mode: int) -> CommandOutcome:
@@ -329,12 +333,6 @@ class Autopilot(Arming, Offboard, Failsafes, MissionFlight):
                 return self.set_mode(now_s, *FlightMode.STABILIZED.value)
             return self.set_mode(now_s, *FlightMode.MANUAL.value)
         return ACCEPTED
-
-    def _enter_stick_mode(self, now_s: float, mode: FlightMode) -> CommandOutcome:
-        """Position/Altitude/Stabilized/Manual/Acro need manual control input (sticks)."""
-        return self._deny(
-            f"Mode change to {mode.name} denied: no manual control input (RC) in the simulator"
-        )
 
     def set_home(self, now_s: float, position_ned_m: tuple[float, float, float] | None = None
                  ) -> CommandOutcome:
@@ -375,6 +373,7 @@ class Autopilot(Arming, Offboard, Failsafes, MissionFlight):
             self._check_gcs_link(now_s)
             return
         self._update_task()
+        self._check_manual_loss(now_s)
         if self._mode is FlightMode.MISSION:
             self._mission_step(t, dt)
         self._check_failsafes(now_s)

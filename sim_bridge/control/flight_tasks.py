@@ -1,4 +1,4 @@
-"""Auto behaviours (PX4 flight tasks): takeoff, hold, goto, land, return to launch.
+"""Auto behaviours (PX4 flight tasks): takeoff, hold, goto, orbit, land, return to launch.
 
 A task turns the vehicle's estimate into a setpoint at the outer-loop rate: `update(ctx)`
 returns a Setpoint; `done` tells whether it finished (a finished task keeps producing a
@@ -164,6 +164,49 @@ class Goto:
             return PositionSetpoint(self.position_ned_m, None, None, self.yaw_rad)
         ff = (dn / dist * cruise, de / dist * cruise, 0.0)
         return PositionSetpoint((ctx.pos_ned_m[0], ctx.pos_ned_m[1], d), ff, None, self.yaw_rad)
+
+
+class Orbit:
+    """Circle a centre at a tangential speed, facing it (PX4 FlightTaskOrbit, DO_ORBIT).
+
+    radius_m > 0 flies clockwise seen from above, < 0 counter-clockwise (MAV_CMD_DO_ORBIT);
+    speed_m_s is the tangential speed (clamped so the centripetal acceleration stays below
+    ``max_acc_m_s2``); alt_down_m the NED down coordinate flown. Horizontally the task
+    commands the tangential velocity plus MPC_XY_P times the radius error toward the circle,
+    with the centripetal acceleration as feed-forward; altitude is position-held. Never done.
+    """
+
+    disarm_when_done = False
+
+    def __init__(self, center_ne_m: tuple[float, float], radius_m: float, speed_m_s: float,
+                 alt_down_m: float, max_acc_m_s2: float = 2.0):
+        self.center_ne_m = center_ne_m
+        self.radius_m = abs(radius_m)
+        self.direction = 1.0 if radius_m >= 0 else -1.0
+        v_max = math.sqrt(max_acc_m_s2 * self.radius_m)
+        self.speed_m_s = min(abs(speed_m_s), v_max)
+        self.alt_down_m = alt_down_m
+        self.done = False
+
+    def update(self, ctx: TaskContext) -> Setpoint:
+        """Setpoint on the circle, tangential velocity and centripetal acceleration."""
+        cn, ce = self.center_ne_m
+        dn, de = ctx.pos_ned_m[0] - cn, ctx.pos_ned_m[1] - ce
+        bearing = math.atan2(de, dn) if math.hypot(dn, de) > 1e-3 else 0.0
+        r, v, s = self.radius_m, self.speed_m_s, self.direction
+        # clockwise from above = bearing increasing (north -> east)
+        tangent = (-math.sin(bearing) * s, math.cos(bearing) * s)
+        # velocity-driven like FlightTaskOrbit: tangential speed plus a radial correction
+        # (MPC_XY_P on the radius error); xy position tracks the estimate, z is held
+        k = param_value(ctx.params, "MPC_XY_P")
+        radial = k * (r - math.hypot(dn, de))
+        pos = (ctx.pos_ned_m[0], ctx.pos_ned_m[1], self.alt_down_m)
+        vel = (tangent[0] * v + math.cos(bearing) * radial,
+               tangent[1] * v + math.sin(bearing) * radial, 0.0)
+        acc_c = v * v / r if r > 0 else 0.0
+        acc = (-math.cos(bearing) * acc_c, -math.sin(bearing) * acc_c, 0.0)
+        yaw = math.atan2(-de, -dn)  # face the centre
+        return PositionSetpoint(pos, vel, acc, yaw)
 
 
 class Land:

@@ -141,6 +141,8 @@ class CommandHandler:
         if command == m.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES:
             link.send(self.telemetry.autopilot_version())
             return accepted
+        if command == m.MAV_CMD_DO_ORBIT:
+            return self._orbit(p, now)
         if command == m.MAV_CMD_REQUEST_PROTOCOL_VERSION:
             link.send(self.telemetry.protocol_version())
             return accepted
@@ -164,6 +166,19 @@ class CommandHandler:
         yaw = math.radians(p[3]) if math.isfinite(p[3]) else None
         speed = p[0] if math.isfinite(p[0]) and p[0] > 0 else None  # param1: ground speed
         return ap.goto(now, (north, east, down), yaw, speed)
+
+    def _orbit(self, p: tuple, now: float) -> CommandOutcome:
+        """DO_ORBIT: radius (sign = direction), speed, yaw behaviour, centre, altitude AMSL."""
+        ap = self.autopilot
+        lat, lon, alt = p[4], p[5], p[6]
+        center = None
+        if math.isfinite(lat) and math.isfinite(lon) and not (lat == 0 and lon == 0):
+            n, e, _ = geodetic_to_ned(self.origin, lat, lon, 0.0)
+            center = (n, e)
+        # PX4 FlightTaskOrbit reads param7 as AMSL whatever the frame (MAVSDK names it
+        # absolute_altitude_m)
+        down = self.origin.alt_m - alt if math.isfinite(alt) else None
+        return ap.orbit(now, p[0], p[1], center, down)
 
     def _request_message(self, link: Link, msg_id: int) -> CommandOutcome:
         if msg_id == mavlink.MAVLINK_MSG_ID_AUTOPILOT_VERSION:

@@ -33,6 +33,7 @@ from sim_bridge.mavlink.config import BridgeConfig, BridgeConfigError, build_cor
 from sim_bridge.mavlink.dialect import COMP_ID, mavlink
 from sim_bridge.mavlink.ftp import FtpServer
 from sim_bridge.mavlink.links import Link, Outbox, SerialLink, UdpLink
+from sim_bridge.mavlink.manual_control import ManualControlInput
 from sim_bridge.mavlink.missions import MissionProtocol
 from sim_bridge.mavlink.offboard import OffboardDecoder
 from sim_bridge.mavlink.params import ParamProtocol
@@ -96,6 +97,7 @@ class MavlinkBridge:
         self.missions = MissionProtocol(self.autopilot, self.outbox,
                                         lambda: self.telemetry.build("MISSION_CURRENT"))
         self.ftp = FtpServer()
+        self.manual = ManualControlInput(self.autopilot)
         self._handler_table = self._build_handlers()
 
     @property
@@ -228,10 +230,9 @@ class MavlinkBridge:
             m.MAVLINK_MSG_ID_PING: self._on_ping,
             m.MAVLINK_MSG_ID_SET_GPS_GLOBAL_ORIGIN: self._on_ignored,
             m.MAVLINK_MSG_ID_SYSTEM_TIME: self._on_ignored,
-            m.MAVLINK_MSG_ID_MANUAL_CONTROL: self._on_ignored,
         }
         for room in (self.commands, self.offboard, self.param_protocol, self.missions,
-                     self.ftp):
+                     self.ftp, self.manual):
             table.update(room.handlers())
         return table
 
