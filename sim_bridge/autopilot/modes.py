@@ -51,6 +51,7 @@ from contract.setpoints import Setpoint
 from contract.state import VehicleState
 from sim_bridge.autopilot.arming import Arming
 from sim_bridge.autopilot.failsafes import Failsafes
+from sim_bridge.autopilot.failure_injection import FailureInjection
 from sim_bridge.autopilot.manual import ManualControl
 from sim_bridge.autopilot.mission_flight import MissionFlight
 from sim_bridge.autopilot.offboard import Offboard
@@ -106,7 +107,7 @@ class SimCoreLike(Protocol):
     def set_task(self, task: Any) -> None: ...
 
 
-class Autopilot(Arming, Offboard, Failsafes, MissionFlight, ManualControl):
+class Autopilot(Arming, Offboard, Failsafes, MissionFlight, ManualControl, FailureInjection):
     """PX4-like flight-mode machine and failsafes driving a ``SimCore``.
 
     core: the simulator (sim_bridge.core.SimCore or anything with its interface);

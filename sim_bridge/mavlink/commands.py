@@ -141,6 +141,8 @@ class CommandHandler:
         if command == m.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES:
             link.send(self.telemetry.autopilot_version())
             return accepted
+        if command == m.MAV_CMD_INJECT_FAILURE:
+            return ap.inject_failure(now, int(p[0]), int(p[1]), int(p[2]))
         if command == m.MAV_CMD_DO_ORBIT:
             return self._orbit(p, now)
         if command == m.MAV_CMD_REQUEST_PROTOCOL_VERSION:

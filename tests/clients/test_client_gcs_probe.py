@@ -91,3 +91,15 @@ def test_mavlink_ftp_answers_like_px4_sitl_without_the_file(sim_factory):
         assert op == 129 and data == bytes([10])
     finally:
         gcs.close()
+
+
+def test_inject_failure_denied_while_sys_failure_en_is_0(sim_factory):
+    """PX4 refuses MAV_CMD_INJECT_FAILURE with SYS_FAILURE_EN = 0 (its default): DENIED."""
+    gcs = _gcs(sim_factory(speed=1.0))
+    try:
+        gcs.mav.command_long_send(1, 1, M.MAV_CMD_INJECT_FAILURE, 0, 4, 1, 0, 0, 0, 0, 0)
+        ack = gcs.recv_match(type="COMMAND_ACK", blocking=True, timeout=3,
+                             condition=f"COMMAND_ACK.command=={M.MAV_CMD_INJECT_FAILURE}")
+        assert ack is not None and ack.result == M.MAV_RESULT_DENIED
+    finally:
+        gcs.close()
