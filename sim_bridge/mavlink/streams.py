@@ -30,6 +30,7 @@ NORMAL_RATES_HZ: dict[str, float] = {
     "MISSION_CURRENT": 1.0,
     "ODOMETRY": 0.0,
     "HIL_STATE_QUATERNION": 0.0,
+    "HIGHRES_IMU": 0.0,
 }
 ONBOARD_RATES_HZ: dict[str, float] = {
     "HEARTBEAT": 1.0,
@@ -47,6 +48,7 @@ ONBOARD_RATES_HZ: dict[str, float] = {
     "MISSION_CURRENT": 1.0,
     "ODOMETRY": 30.0,
     "HIL_STATE_QUATERNION": 25.0,
+    "HIGHRES_IMU": 50.0,
 }
 STREAM_IDS: dict[str, int] = {
     name: getattr(mavlink, f"MAVLINK_MSG_ID_{name}") for name in NORMAL_RATES_HZ

@@ -24,6 +24,8 @@ from sim_bridge.mavlink.links import Link
 from sim_bridge.mavlink.protocol_version import ProtocolVersionMessage
 
 GRAVITY_M_S2 = 9.80665
+MAG_NED_GAUSS = (0.218, 0.011, 0.428)
+"""Earth's field at PX4 SITL's Zurich home (WMM: ~0.48 G, inclination ~63 deg) [gauss]."""
 
 SENSOR_BITS: dict[str, int] = {
     "gyro": mavlink.MAV_SYS_STATUS_SENSOR_3D_GYRO,
@@ -331,6 +333,30 @@ class TelemetryBuilder:
             float(w[0]), float(w[1]), float(w[2]), nan21, nan21,
             int(getattr(core, "estimate_reset_counter", 0)) & 0xFF,
             mavlink.MAV_ESTIMATOR_TYPE_GPS_INS, 100 if core.estimate_valid else 0)
+
+    def _msg_highres_imu(self):
+        """HIGHRES_IMU (PX4's onboard profile, 50 Hz): the simulated IMU, mag and baro.
+
+        Specific force [m/s^2] and body rates [rad/s] in FRD from the true state; the
+        magnetic field [gauss] is a fixed Zurich field (0.218 N, 0.011 E, 0.428 D) turned
+        into the body; pressure [hPa] and pressure altitude [m] from the ISA at the true
+        altitude; temperature from the ISA lapse rate.
+        """
+        truth = self.core.truth
+        q = truth.q_wxyz
+        r = rotation_body_to_ned(q)
+        f_body = r.T @ (np.asarray(truth.acc_ned_m_s2, dtype=float)
+                        - np.array([0.0, 0.0, GRAVITY_M_S2]))
+        mag = r.T @ np.array(MAG_NED_GAUSS)
+        w = truth.omega_frd_rad_s
+        p = truth.pos_ned_m
+        _, _, alt = ned_to_geodetic(self.origin, float(p[0]), float(p[1]), float(p[2]))
+        pressure_hpa = 1013.25 * (1.0 - 2.25577e-5 * alt) ** 5.25588
+        return mavlink.MAVLink_highres_imu_message(
+            self.time_us(), float(f_body[0]), float(f_body[1]), float(f_body[2]),
+            float(w[0]), float(w[1]), float(w[2]), float(mag[0]), float(mag[1]),
+            float(mag[2]), float(pressure_hpa), 0.0, float(alt), 15.0 - 0.0065 * alt,
+            0x1FFF, 0)
 
     def _msg_hil_state_quaternion(self):
         core = self.core

@@ -103,3 +103,28 @@ def test_inject_failure_denied_while_sys_failure_en_is_0(sim_factory):
         assert ack is not None and ack.result == M.MAV_RESULT_DENIED
     finally:
         gcs.close()
+
+
+def test_highres_imu_streams_at_the_onboard_rate_and_reads_gravity(sim_factory):
+    """PX4's onboard profile streams HIGHRES_IMU at 50 Hz; at rest it reads -g on z (FRD)."""
+    gcs = _gcs(sim_factory(speed=1.0))
+    try:
+        ack, iv = _command(gcs, M.MAV_CMD_GET_MESSAGE_INTERVAL, M.MAVLINK_MSG_ID_HIGHRES_IMU,
+                           want="MESSAGE_INTERVAL")
+        assert ack.result == M.MAV_RESULT_ACCEPTED and iv.interval_us == 20000
+        samples, t0 = [], time.monotonic()
+        while time.monotonic() - t0 < 2.0:
+            m = gcs.recv_match(type="HIGHRES_IMU", blocking=True, timeout=0.5)
+            if m is not None:
+                samples.append(m)
+        stamps = [s.time_usec for s in samples]
+        span_s = (stamps[-1] - stamps[0]) * 1e-6
+        rate = (len(samples) - 1) / span_s  # on the vehicle's clock
+        print(f"HIGHRES_IMU: {rate:.1f} Hz, zacc {samples[-1].zacc:.2f} m/s^2, "
+              f"{samples[-1].abs_pressure:.1f} hPa")
+        assert 40.0 <= rate <= 55.0
+        assert abs(samples[-1].zacc + 9.81) < 0.2 and abs(samples[-1].xacc) < 0.2
+        assert 950.0 < samples[-1].abs_pressure < 960.0  # ISA at 488 m
+        assert samples[-1].fields_updated == 0x1FFF
+    finally:
+        gcs.close()
