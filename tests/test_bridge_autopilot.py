@@ -26,6 +26,7 @@ from sim_bridge.autopilot import (
     MissionUploadError,
     validate_mission,
 )
+from sim_bridge.control import flight_tasks
 from sim_bridge.core import SimCore
 from sim_bridge.world import load_world
 
@@ -117,19 +118,20 @@ def test_no_takeoff_after_arming_disarms_after_com_disarm_prflt():
     assert "Disarmed: no takeoff after arming" in sim.texts
 
 
-def test_offboard_entry_needs_two_hz_for_one_second():
+def test_offboard_entry_needs_one_setpoint_newer_than_com_of_loss_t():
+    """PX4 offboardCheck.cpp: available while the last setpoint is younger than COM_OF_LOSS_T."""
     sim = Sim()
     sim.airborne()
+    loss_t = float(sim.core.params.get("COM_OF_LOSS_T"))
     hold = PositionSetpoint(tuple(sim.core.estimate.pos_ned_m))
     out = sim.ap.set_mode(sim.now, 6)
     assert out.result is CommandResult.DENIED and "no setpoints received" in out.reason
-    sim.run(3.0, hold, sp_period_s=0.6)  # 1.7 Hz: every gap restarts the stream
+    sim.ap.offboard_setpoint(sim.now, hold)  # one setpoint, no stream
+    sim.run(loss_t + 0.05)
     out = sim.ap.set_mode(sim.now, 6)
-    assert out.result is CommandResult.DENIED
-    sim.run(0.6, hold, sp_period_s=0.05)
-    out = sim.ap.set_mode(sim.now, 6)
-    assert out.result is CommandResult.DENIED and "streaming for only 0." in out.reason
-    sim.run(0.6, hold, sp_period_s=0.05)
+    assert out.result is CommandResult.DENIED and "COM_OF_LOSS_T" in out.reason
+    sim.ap.offboard_setpoint(sim.now, hold)
+    sim.run(loss_t - 0.1)  # still younger than COM_OF_LOSS_T
     assert sim.ap.set_mode(sim.now, 6).accepted
     assert sim.ap.mode is FlightMode.OFFBOARD
 
@@ -279,3 +281,132 @@ def test_battery_thresholds_warn_then_run_com_low_bat_act():
         next(t for t in sim.texts if "critical battery" in t))
     sim.run(30, until=lambda s: not s.ap.armed)
     assert not sim.ap.armed, "landed and disarmed"
+
+
+def test_auto_land_disarms_com_disarm_land_after_landing_and_the_next_arm_holds():
+    """PX4: the landed disarm comes COM_DISARM_LAND s after "Landing detected"; the next arm
+    runs COM_DISARM_PRFLT, it is not undone by the previous flight's landing."""
+    sim = Sim()
+    disarm_land = float(sim.core.params.get("COM_DISARM_LAND"))
+    prflt = float(sim.core.params.get("COM_DISARM_PRFLT"))
+    assert disarm_land == 2.0
+    sim.airborne()
+    assert sim.ap.land(sim.now).accepted
+    t_landed = sim.run(30, until=lambda s: s.core.landed)
+    assert sim.core.landed and sim.ap.armed
+    t_disarm = sim.run(10, until=lambda s: not s.ap.armed)
+    assert not sim.ap.armed
+    assert t_disarm - t_landed == pytest.approx(disarm_land, abs=2 * TICK_S)
+    assert "Landing detected" in sim.texts and "Disarmed after landing" in sim.texts
+    sim.run(1.0)
+    t_arm = sim.now
+    assert sim.ap.arm(sim.now).accepted
+    t_off = sim.run(prflt + 1.0, until=lambda s: not s.ap.armed)
+    assert t_off - t_arm == pytest.approx(prflt, abs=2 * TICK_S)
+    assert sim.texts[-1] == "Disarmed: no takeoff after arming"
+    # and a second flight works
+    sim.airborne()
+    assert sim.ap.armed and -sim.pos[2] > 2.0
+
+
+def test_takeoff_below_the_current_altitude_is_raised_to_it_not_refused():
+    """PX4 navigator takeoff.cpp: "Already higher than takeoff altitude" - accepted, and the
+    vehicle does not go down."""
+    sim = Sim()
+    sim.airborne(4.0)
+    out = sim.ap.takeoff(sim.now, -3.0)  # 3 m below home
+    assert out.accepted
+    assert "Already higher than takeoff altitude" in [t for _, t in sim.ap.status_texts]
+    sim.run(6.0, until=lambda s: s.ap.mode is FlightMode.HOLD)
+    sim.run(2.0)
+    assert sim.ap.mode is FlightMode.HOLD and sim.ap.armed
+    assert abs(-sim.pos[2] - 4.0) < 0.3
+
+
+def test_mode_changes_while_disarmed_are_accepted_and_checked_at_arming():
+    """PX4 UserModeIntention.cpp: "Always allow mode change while disarmed"."""
+    sim = Sim()
+    for main, sub, mode in [(4, 5, FlightMode.RTL), (4, 6, FlightMode.LAND),
+                            (3, 0, FlightMode.POSCTL), (6, 0, FlightMode.OFFBOARD),
+                            (4, 4, FlightMode.MISSION)]:
+        assert sim.ap.set_mode(sim.now, main, sub).accepted, mode
+        assert sim.ap.mode is mode
+        out = sim.ap.arm(sim.now)
+        assert out.result is CommandResult.DENIED, mode
+    assert sim.ap.set_mode(sim.now, 4, 2).accepted  # Takeoff: arming takes off
+    assert sim.ap.arm(sim.now).accepted
+    sim.run(15, until=lambda s: s.ap.mode is FlightMode.HOLD)
+    assert sim.ap.mode is FlightMode.HOLD
+    mis = float(sim.core.params.get("MIS_TAKEOFF_ALT"))
+    assert abs(-sim.pos[2] - mis) < 0.3
+    # plain base-mode flags (no CUSTOM_MODE_ENABLED): MANUAL_INPUT|GUIDED -> Position (denied
+    # armed without sticks), AUTO -> Mission (denied without a mission when armed)
+    assert sim.ap.set_base_mode(sim.now, 64 | 8).result is CommandResult.DENIED
+    assert sim.ap.set_base_mode(sim.now, 4).result is CommandResult.DENIED
+    assert sim.ap.mode is FlightMode.HOLD
+
+
+def test_orbit_circles_the_centre_at_radius_and_speed():
+    """DO_ORBIT (PX4 FlightTaskOrbit): circle at the radius, tangential speed as asked."""
+    sim = Sim()
+    sim.airborne(5.0)
+    pos = sim.pos.copy()
+    center = (float(pos[0]) + 5.0, float(pos[1]))
+    assert sim.ap.orbit(sim.now, 5.0, 2.0, center, float(pos[2])).accepted
+    assert sim.ap.mode is FlightMode.ORBIT
+    sim.run(15.0)  # settle onto the circle
+    radii, speeds = [], []
+    for _ in range(100):
+        sim.run(0.1)
+        p = sim.pos
+        radii.append(math.hypot(p[0] - center[0], p[1] - center[1]))
+        v = sim.core.truth.vel_ned_m_s
+        speeds.append(math.hypot(v[0], v[1]))
+    print(f"orbit: radius {min(radii):.2f}..{max(radii):.2f} m, speed {np.mean(speeds):.2f} m/s")
+    assert max(abs(r - 5.0) for r in radii) < 0.5
+    # measured 1.75 m/s for 2.0 commanded (radius 5.15 m): PX4's PI velocity loop lags a
+    # velocity setpoint rotating at 0.4 rad/s against rotor drag turning with it; the task
+    # commands 2.0 (checked below), the airframe's response is what it is
+    assert 1.6 < float(np.mean(speeds)) <= 2.05
+    sp = sim.ap._task.update(flight_tasks.TaskContext(
+        sim.now, tuple(sim.pos), (0.0, 0.0, 0.0), 0.0, False, sim.core.params, (0.0, 0.0, 0.0)))
+    radial = math.hypot(sim.pos[0] - center[0], sim.pos[1] - center[1]) - 5.0
+    k = float(sim.core.params.get("MPC_XY_P"))
+    assert math.hypot(*sp.vel_ned_m_s[:2]) == pytest.approx(math.hypot(2.0, radial * k),
+                                                            abs=0.05)
+    assert abs(-sim.pos[2] - 5.0) < 0.3
+    assert sim.ap.orbit(sim.now, 0.2).result is CommandResult.DENIED  # below 1 m
+
+
+def test_manual_control_flies_position_mode_and_its_loss_holds():
+    """MANUAL_CONTROL with COM_RC_IN_MODE=3: Position mode flies the sticks; loss holds."""
+    sim = Sim()
+    assert sim.ap.set_mode(sim.now, 3, 0).accepted  # disarmed: accepted
+    assert sim.ap.arm(sim.now).result is CommandResult.DENIED  # no sticks yet
+    state = {"sticks": (0, 0, 500, 0)}
+
+    def run(seconds, until=None):
+        t_end = sim.now + seconds
+        while sim.now < t_end - 1e-9:
+            sim.ap.manual_control(sim.now, *state["sticks"])
+            sim.run(0.05, until=until)
+
+    run(0.2)
+    assert sim.ap.arm(sim.now).accepted and sim.ap.mode is FlightMode.POSCTL
+    state["sticks"] = (0, 0, 1000, 0)  # full up: MPC_Z_VEL_MAX_UP
+    run(2.5)
+    state["sticks"] = (0, 0, 500, 0)
+    run(2.0)
+    z_hold = float(sim.pos[2])
+    assert -z_hold > 2.0
+    p0 = sim.pos.copy()
+    state["sticks"] = (550, 0, 500, 0)  # forward past the deadzone: 0.5 x MPC_VEL_MANUAL
+    run(2.0)
+    state["sticks"] = (0, 0, 500, 0)
+    run(3.0)
+    moved = sim.pos - p0
+    assert moved[0] > 3.0 and abs(moved[1]) < 1.0 and abs(sim.pos[2] - z_hold) < 0.5
+    # sticks stop: after COM_RC_LOSS_T the vehicle holds
+    sim.run(1.0)
+    assert sim.ap.mode is FlightMode.HOLD and sim.ap.armed
+    assert any("Manual control lost" in t for t in sim.texts)

@@ -13,6 +13,9 @@ from contract.modes import FlightMode
 from sim_bridge.autopilot.outcomes import ACCEPTED, CommandOutcome, Severity
 from sim_bridge.control import flight_tasks
 
+_STICK_MODES = frozenset({FlightMode.MANUAL, FlightMode.ALTCTL, FlightMode.POSCTL,
+                          FlightMode.ACRO, FlightMode.STABILIZED})
+
 
 class Arming:
     """Arming state and rules, mixed into ``Autopilot`` (its mode machine is the host).
@@ -50,8 +53,14 @@ class Arming:
         remaining = getattr(core.battery, "remaining", None)
         if remaining is not None and remaining < self._param("BAT_CRIT_THR"):
             reasons.append(f"battery {100 * remaining:.0f} % below critical threshold")
-        if self._mode in (FlightMode.LAND, FlightMode.RTL, FlightMode.TAKEOFF):
+        if self._mode in (FlightMode.LAND, FlightMode.RTL):
             reasons.append(f"mode {self._mode.name} is not armable")
+        if self._mode in _STICK_MODES and not self._manual_control_ok():
+            reasons.append(f"mode {self._mode.name} needs manual control input")
+        if self._mode in _STICK_MODES - {FlightMode.POSCTL}:
+            reasons.append(f"mode {self._mode.name} is not simulated")
+        if self._mode is FlightMode.ORBIT:
+            reasons.append("mode ORBIT is not armable")
         if self._mode is FlightMode.MISSION and not self._mission:
             reasons.append("mission mode without a mission")
         return reasons
@@ -72,6 +81,7 @@ class Arming:
             if failures:
                 return self._deny("Arming denied: " + "; ".join(failures))
         self.core.arm()
+        self._forget_core_flight()
         self._armed = True
         self._armed_at_s = self.core.t_s
         self._has_flown = False
@@ -80,7 +90,27 @@ class Arming:
         self._say(Severity.INFO, "Armed by external command")
         if self._mode is FlightMode.MISSION:
             self._mission_begin()
+        elif self._mode is FlightMode.TAKEOFF:
+            # PX4 (UserModeIntention isTakeOffIntended): arming in Takeoff takes off
+            self.takeoff(now_s)
+        elif self._mode is FlightMode.POSCTL:
+            self._enter_stick_mode(now_s, FlightMode.POSCTL)
         return ACCEPTED
+
+    def _forget_core_flight(self) -> None:
+        """A new arming starts a new flight for the core's land detector too.
+
+        SimCore keeps "has flown" and "landed since" from the previous flight across a disarm,
+        so its COM_DISARM_LAND auto-disarm would undo the next arm within one step ("Disarmed
+        after landing" ms after arming). PX4's commander starts its landed-disarm timer afresh
+        on arming and applies COM_DISARM_PRFLT until takeoff. SimCore.arm() should do this
+        itself (sim_bridge/core.py, another room); until then the autopilot does it here.
+        """
+        core = self.core
+        if hasattr(core, "_has_flown"):
+            core._has_flown = False
+        if hasattr(core, "_landed_since_s") and getattr(core, "landed", False):
+            core._landed_since_s = core.t_s
 
     def disarm(self, now_s: float, force: bool = False) -> CommandOutcome:
         """Disarm; in the air only with force (which cuts the motors, like PX4's kill)."""

@@ -1,9 +1,11 @@
-"""Auto behaviours (PX4 flight tasks): takeoff, hold, land, return to launch.
+"""Auto behaviours (PX4 flight tasks): takeoff, hold, goto, orbit, land, return to launch.
 
 A task turns the vehicle's estimate into a setpoint at the outer-loop rate: `update(ctx)`
 returns a Setpoint; `done` tells whether it finished (a finished task keeps producing a
 sensible setpoint: Takeoff holds the reached altitude, Land idles on the ground).
-`disarm_when_done` asks SimCore to disarm once done (Land, ReturnToLaunch), like PX4 landing.
+`disarm_when_done` asks SimCore to disarm once done; no task sets it: PX4's navigator does not
+disarm after a landing, the commander's land detector does, COM_DISARM_LAND s after "Landing
+detected" (``sim_bridge.autopilot.arming``).
 Speeds, altitudes and acceptance radii come from PX4 parameters (MPC_TKO_SPEED, MPC_LAND_SPEED,
 MPC_LAND_ALT1/2, MPC_Z_V_AUTO_DN/UP, MPC_XY_CRUISE, RTL_*, NAV_MC_ALT_RAD, NAV_ACC_RAD,
 MIS_TAKEOFF_ALT) unless given explicitly. Frames: local NED [m], altitudes above home [m].
@@ -131,6 +133,82 @@ class Hold:
         return PositionSetpoint(self.position_ned_m, None, None, self.yaw_rad)
 
 
+class Goto:
+    """Fly to a point at a cruise speed and hold there (PX4 DO_REPOSITION / FlightTaskAuto).
+
+    Far from the target the horizontal setpoint tracks the estimate with a velocity
+    feed-forward of ``cruise_m_s`` toward the target (MPC_XY_CRUISE when None), as RTL's return
+    leg does; within ``cruise_m_s / MPC_XY_P`` of it, plain position control onto the target.
+    Never done by itself: it holds until replaced.
+    """
+
+    disarm_when_done = False
+
+    def __init__(self, position_ned_m: Vec3, cruise_m_s: float | None = None,
+                 yaw_rad: float | None = None):
+        self.position_ned_m = position_ned_m
+        self.cruise_m_s = cruise_m_s
+        self.yaw_rad = yaw_rad
+        self.done = False
+
+    def update(self, ctx: TaskContext) -> Setpoint:
+        """Cruise toward the target, then hold it."""
+        if self.yaw_rad is None:
+            self.yaw_rad = ctx.yaw_rad
+        n, e, d = self.position_ned_m
+        cruise = (self.cruise_m_s if self.cruise_m_s is not None
+                  else param_value(ctx.params, "MPC_XY_CRUISE"))
+        dn, de = n - ctx.pos_ned_m[0], e - ctx.pos_ned_m[1]
+        dist = math.hypot(dn, de)
+        if dist * param_value(ctx.params, "MPC_XY_P") <= cruise:
+            return PositionSetpoint(self.position_ned_m, None, None, self.yaw_rad)
+        ff = (dn / dist * cruise, de / dist * cruise, 0.0)
+        return PositionSetpoint((ctx.pos_ned_m[0], ctx.pos_ned_m[1], d), ff, None, self.yaw_rad)
+
+
+class Orbit:
+    """Circle a centre at a tangential speed, facing it (PX4 FlightTaskOrbit, DO_ORBIT).
+
+    radius_m > 0 flies clockwise seen from above, < 0 counter-clockwise (MAV_CMD_DO_ORBIT);
+    speed_m_s is the tangential speed (clamped so the centripetal acceleration stays below
+    ``max_acc_m_s2``); alt_down_m the NED down coordinate flown. Horizontally the task
+    commands the tangential velocity plus MPC_XY_P times the radius error toward the circle,
+    with the centripetal acceleration as feed-forward; altitude is position-held. Never done.
+    """
+
+    disarm_when_done = False
+
+    def __init__(self, center_ne_m: tuple[float, float], radius_m: float, speed_m_s: float,
+                 alt_down_m: float, max_acc_m_s2: float = 2.0):
+        self.center_ne_m = center_ne_m
+        self.radius_m = abs(radius_m)
+        self.direction = 1.0 if radius_m >= 0 else -1.0
+        v_max = math.sqrt(max_acc_m_s2 * self.radius_m)
+        self.speed_m_s = min(abs(speed_m_s), v_max)
+        self.alt_down_m = alt_down_m
+        self.done = False
+
+    def update(self, ctx: TaskContext) -> Setpoint:
+        """Setpoint on the circle, tangential velocity and centripetal acceleration."""
+        cn, ce = self.center_ne_m
+        dn, de = ctx.pos_ned_m[0] - cn, ctx.pos_ned_m[1] - ce
+        bearing = math.atan2(de, dn) if math.hypot(dn, de) > 1e-3 else 0.0
+        r, v, s = self.radius_m, self.speed_m_s, self.direction
+        # clockwise from above = bearing increasing (north -> east)
+        tangent = (-math.sin(bearing) * s, math.cos(bearing) * s)
+        # velocity-driven like FlightTaskOrbit: tangential speed plus a radial correction
+        # (MPC_XY_P on the radius error); xy position tracks the estimate, z is held
+        k = param_value(ctx.params, "MPC_XY_P")
+        radial = k * (r - math.hypot(dn, de))
+        pos = (ctx.pos_ned_m[0], ctx.pos_ned_m[1], self.alt_down_m)
+        vel = (tangent[0] * v + math.cos(bearing) * radial,
+               tangent[1] * v + math.sin(bearing) * radial, 0.0)
+        acc_c = v * v / r if r > 0 else 0.0
+        acc = (-math.cos(bearing) * acc_c, -math.sin(bearing) * acc_c, 0.0)
+        yaw = math.atan2(-de, -dn)  # face the centre
+        return PositionSetpoint(pos, vel, acc, yaw)
+
+
 class Land:
     """Descend over a point (default: where the task starts) and finish when landed.
 
@@ -139,7 +217,7 @@ class Land:
     landed; then SimCore disarms.
     """
 
-    disarm_when_done = True
+    disarm_when_done = False
 
     def __init__(self, position_ne_m: tuple[float, float] | None = None,
                  speed_m_s: float | None = None, yaw_rad: float | None = None):
@@ -187,7 +265,7 @@ class ReturnToLaunch:
     'loiter' for land_delay_s (RTL_LAND_DELAY; < 0 = forever); 'land' over home.
     """
 
-    disarm_when_done = True
+    disarm_when_done = False
 
     def __init__(
         self,

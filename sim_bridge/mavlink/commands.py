@@ -18,6 +18,7 @@ from contract.geodetic import GeodeticOrigin, geodetic_to_ned
 from sim_bridge.autopilot import Autopilot, CommandOutcome, CommandResult, Severity
 from sim_bridge.mavlink.dialect import mavlink
 from sim_bridge.mavlink.links import Link, Outbox
+from sim_bridge.mavlink.protocol_version import MSG_ID_PROTOCOL_VERSION
 from sim_bridge.mavlink.streams import STREAM_NAMES
 from sim_bridge.mavlink.telemetry import TelemetryBuilder
 
@@ -109,8 +110,7 @@ class CommandHandler:
             return ap.hold(now)
         if command == m.MAV_CMD_DO_SET_MODE:
             if not int(p[0]) & m.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED:
-                return CommandOutcome(CommandResult.DENIED,
-                                      "DO_SET_MODE without CUSTOM_MODE_ENABLED is not supported")
+                return ap.set_base_mode(now, int(p[0]))  # PX4 maps the plain base-mode flags
             return ap.set_mode(now, int(p[1]), int(p[2]))
         if command == m.MAV_CMD_MISSION_START:
             first = int(p[0]) if math.isfinite(p[0]) and p[0] > 0 else None
@@ -141,6 +141,13 @@ class CommandHandler:
         if command == m.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES:
             link.send(self.telemetry.autopilot_version())
             return accepted
+        if command == m.MAV_CMD_INJECT_FAILURE:
+            return ap.inject_failure(now, int(p[0]), int(p[1]), int(p[2]))
+        if command == m.MAV_CMD_DO_ORBIT:
+            return self._orbit(p, now)
+        if command == m.MAV_CMD_REQUEST_PROTOCOL_VERSION:
+            link.send(self.telemetry.protocol_version())
+            return accepted
         if command == m.MAV_CMD_GET_HOME_POSITION:
             link.send(self.telemetry.build("HOME_POSITION"))
             return accepted
@@ -159,11 +166,27 @@ class CommandHandler:
                                  mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT)
             down = (ap.home_ned_m[2] - alt) if relative else (self.origin.alt_m - alt)
         yaw = math.radians(p[3]) if math.isfinite(p[3]) else None
-        return ap.goto(now, (north, east, down), yaw)
+        speed = p[0] if math.isfinite(p[0]) and p[0] > 0 else None  # param1: ground speed
+        return ap.goto(now, (north, east, down), yaw, speed)
+
+    def _orbit(self, p: tuple, now: float) -> CommandOutcome:
+        """DO_ORBIT: radius (sign = direction), speed, yaw behaviour, centre, altitude AMSL."""
+        ap = self.autopilot
+        lat, lon, alt = p[4], p[5], p[6]
+        center = None
+        if math.isfinite(lat) and math.isfinite(lon) and not (lat == 0 and lon == 0):
+            n, e, _ = geodetic_to_ned(self.origin, lat, lon, 0.0)
+            center = (n, e)
+        # PX4 FlightTaskOrbit reads param7 as AMSL whatever the frame (MAVSDK names it
+        # absolute_altitude_m)
+        down = self.origin.alt_m - alt if math.isfinite(alt) else None
+        return ap.orbit(now, p[0], p[1], center, down)
 
     def _request_message(self, link: Link, msg_id: int) -> CommandOutcome:
         if msg_id == mavlink.MAVLINK_MSG_ID_AUTOPILOT_VERSION:
             link.send(self.telemetry.autopilot_version())
+        elif msg_id == MSG_ID_PROTOCOL_VERSION:
+            link.send(self.telemetry.protocol_version())
         elif msg_id in STREAM_NAMES:
             link.send(self.telemetry.build(STREAM_NAMES[msg_id]))
         elif msg_id == mavlink.MAVLINK_MSG_ID_MESSAGE_INTERVAL:

@@ -16,11 +16,16 @@ import numpy as np
 
 from contract.frames import quat_to_euler, yaw_of
 from contract.geodetic import GeodeticOrigin, ned_to_geodetic
+from contract.modes import FlightMode
+from contract.setpoints import RateSetpoint, ThrustMomentSetpoint
 from sim_bridge.autopilot import Autopilot
 from sim_bridge.mavlink.dialect import mavlink
 from sim_bridge.mavlink.links import Link
+from sim_bridge.mavlink.protocol_version import ProtocolVersionMessage
 
 GRAVITY_M_S2 = 9.80665
+MAG_NED_GAUSS = (0.218, 0.011, 0.428)
+"""Earth's field at PX4 SITL's Zurich home (WMM: ~0.48 G, inclination ~63 deg) [gauss]."""
 
 SENSOR_BITS: dict[str, int] = {
     "gyro": mavlink.MAV_SYS_STATUS_SENSOR_3D_GYRO,
@@ -32,6 +37,7 @@ SENSOR_BITS: dict[str, int] = {
 RC_BIT = mavlink.MAV_SYS_STATUS_SENSOR_RC_RECEIVER
 PREARM_BIT = mavlink.MAV_SYS_STATUS_PREARM_CHECK
 BATTERY_BIT = mavlink.MAV_SYS_STATUS_SENSOR_BATTERY
+GEOFENCE_BIT = mavlink.MAV_SYS_STATUS_GEOFENCE
 CONTROL_BITS = (
     mavlink.MAV_SYS_STATUS_SENSOR_ANGULAR_RATE_CONTROL
     | mavlink.MAV_SYS_STATUS_SENSOR_ATTITUDE_STABILIZATION
@@ -50,7 +56,15 @@ CAPABILITIES = (
     | mavlink.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_LOCAL_NED
     | mavlink.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_GLOBAL_INT
     | mavlink.MAV_PROTOCOL_CAPABILITY_FLIGHT_TERMINATION
+    | mavlink.MAV_PROTOCOL_CAPABILITY_MAVLINK2
+    | mavlink.MAV_PROTOCOL_CAPABILITY_MISSION_FENCE
+    | mavlink.MAV_PROTOCOL_CAPABILITY_MISSION_RALLY
+    | mavlink.MAV_PROTOCOL_CAPABILITY_FTP
 )
+"""What PX4's ``mavlink_main.cpp`` announces (QGC enables rally only with MAVLINK2)."""
+GIT_HASH = bytes.fromhex("5354524d4c474353")
+"""flight/middleware/os custom version: 8 bytes of a git hash in PX4 (non-zero; ours is a
+fixed tag, "STRMLGCS", since the simulator is not built from PX4's tree)."""
 FLIGHT_SW_VERSION = (1 << 24) | (15 << 16) | (0 << 8) | 255  # reported as PX4 v1.15.0 release
 
 
@@ -83,6 +97,32 @@ def _clamp_int(x: float, lo: int, hi: int) -> int:
 
 def _u16(x: int) -> int:
     return max(0, min(65535, int(x)))
+
+
+def _control_mode_flags(mode: FlightMode, offboard_sp: object) -> int:
+    """HEARTBEAT base_mode flags from the control mode (PX4 ``HEARTBEAT.hpp``).
+
+    MANUAL_INPUT when sticks drive the mode; STABILIZE when attitude is controlled; AUTO
+    (with GUIDED and STABILIZE) for AUTO_* modes only. Offboard is not auto: 145 armed
+    with attitude control (position, velocity, attitude setpoints), 129 for rates or
+    thrust/torque.
+    """
+    m = mavlink
+    main = mode.main_mode
+    if main == 4:  # AUTO_*
+        return (m.MAV_MODE_FLAG_AUTO_ENABLED | m.MAV_MODE_FLAG_GUIDED_ENABLED
+                | m.MAV_MODE_FLAG_STABILIZE_ENABLED)
+    if mode is FlightMode.OFFBOARD:
+        if isinstance(offboard_sp, RateSetpoint | ThrustMomentSetpoint):
+            return 0
+        return m.MAV_MODE_FLAG_STABILIZE_ENABLED
+    if mode is FlightMode.ORBIT:
+        return m.MAV_MODE_FLAG_STABILIZE_ENABLED
+    if mode is FlightMode.ACRO:
+        return m.MAV_MODE_FLAG_MANUAL_INPUT_ENABLED
+    if main in (1, 2, 3, 7):  # MANUAL, ALTCTL, POSCTL, STABILIZED
+        return m.MAV_MODE_FLAG_MANUAL_INPUT_ENABLED | m.MAV_MODE_FLAG_STABILIZE_ENABLED
+    return 0
 
 
 class TelemetryBuilder:
@@ -128,10 +168,7 @@ class TelemetryBuilder:
         base = m.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
         if ap.armed:
             base |= m.MAV_MODE_FLAG_SAFETY_ARMED
-        mode = ap.mode
-        if mode.main_mode in (4, 6):
-            base |= (m.MAV_MODE_FLAG_AUTO_ENABLED | m.MAV_MODE_FLAG_GUIDED_ENABLED
-                     | m.MAV_MODE_FLAG_STABILIZE_ENABLED)
+        base |= _control_mode_flags(ap.mode, ap.last_offboard_setpoint)
         if ap.in_failsafe:
             status = m.MAV_STATE_CRITICAL
         elif ap.armed:
@@ -151,8 +188,10 @@ class TelemetryBuilder:
 
     def _msg_sys_status(self):
         core = self.core
-        present = RC_BIT | PREARM_BIT | BATTERY_BIT | CONTROL_BITS
+        present = RC_BIT | PREARM_BIT | BATTERY_BIT | CONTROL_BITS | GEOFENCE_BIT
         health = RC_BIT | BATTERY_BIT | CONTROL_BITS
+        if not self.autopilot.geofence_breached:
+            health |= GEOFENCE_BIT  # PX4 SYS_STATUS.hpp: the geofence health component
         for bit in SENSOR_BITS.values():
             present |= bit
         sensors = core.sensors_healthy
@@ -295,6 +334,30 @@ class TelemetryBuilder:
             int(getattr(core, "estimate_reset_counter", 0)) & 0xFF,
             mavlink.MAV_ESTIMATOR_TYPE_GPS_INS, 100 if core.estimate_valid else 0)
 
+    def _msg_highres_imu(self):
+        """HIGHRES_IMU (PX4's onboard profile, 50 Hz): the simulated IMU, mag and baro.
+
+        Specific force [m/s^2] and body rates [rad/s] in FRD from the true state; the
+        magnetic field [gauss] is a fixed Zurich field (0.218 N, 0.011 E, 0.428 D) turned
+        into the body; pressure [hPa] and pressure altitude [m] from the ISA at the true
+        altitude; temperature from the ISA lapse rate.
+        """
+        truth = self.core.truth
+        q = truth.q_wxyz
+        r = rotation_body_to_ned(q)
+        f_body = r.T @ (np.asarray(truth.acc_ned_m_s2, dtype=float)
+                        - np.array([0.0, 0.0, GRAVITY_M_S2]))
+        mag = r.T @ np.array(MAG_NED_GAUSS)
+        w = truth.omega_frd_rad_s
+        p = truth.pos_ned_m
+        _, _, alt = ned_to_geodetic(self.origin, float(p[0]), float(p[1]), float(p[2]))
+        pressure_hpa = 1013.25 * (1.0 - 2.25577e-5 * alt) ** 5.25588
+        return mavlink.MAVLink_highres_imu_message(
+            self.time_us(), float(f_body[0]), float(f_body[1]), float(f_body[2]),
+            float(w[0]), float(w[1]), float(w[2]), float(mag[0]), float(mag[1]),
+            float(mag[2]), float(pressure_hpa), 0.0, float(alt), 15.0 - 0.0065 * alt,
+            0x1FFF, 0)
+
     def _msg_hil_state_quaternion(self):
         core = self.core
         truth = core.truth
@@ -320,5 +383,9 @@ class TelemetryBuilder:
         """AUTOPILOT_VERSION (capabilities, PX4 v1.15.0, a uid from the sysid)."""
         uid = 0x5354524D4C000000 | self.sysid
         return mavlink.MAVLink_autopilot_version_message(
-            CAPABILITIES, FLIGHT_SW_VERSION, 0, 0, 0, [0] * 8, [0] * 8, [0] * 8, 0, 0, uid,
-            [0] * 18)
+            CAPABILITIES, FLIGHT_SW_VERSION, FLIGHT_SW_VERSION, FLIGHT_SW_VERSION, 0,
+            list(GIT_HASH), list(GIT_HASH), list(GIT_HASH), 0, 0, uid, [0] * 18)
+
+    def protocol_version(self):
+        """PROTOCOL_VERSION: MAVLink 2.0 (version 200, min 100, max 200), as PX4 answers."""
+        return ProtocolVersionMessage(200, 100, 200, bytes(8), GIT_HASH)
