@@ -15,6 +15,7 @@ import numpy as np
 
 DATA_DIR = Path(__file__).with_name("data")
 GRAVITY_M_S2 = 9.80665
+AIR_DENSITY_KG_M3 = 1.225  # ISA sea level
 
 
 class VehicleSpecError(ValueError):
@@ -38,13 +39,15 @@ class VehicleSpec:
     mass_kg; inertia_kg_m2 3x3 about the centre of mass in body FRD; rotors in PX4 motor order;
     max_thrust_n per rotor; yaw moment = km_m * thrust [N m per N]; motor first-order time
     constants [s]; thrust per rotor = max_thrust_n * u for normalised command u in [0, 1]
-    (PX4 with a linearised thrust curve); drag_coeff_n_per_m_s: linear airframe drag [N/(m/s)];
-    quad_drag: quadratic drag [N/(m/s)^2]; radius_m: collision radius of the airframe.
+    (PX4 with a linearised thrust curve); rotor_drag_coeff: in-plane rotor drag per rotor
+    [N/((m/s)(rad/s))], Gazebo's `rotorDragCoefficient`: each rotor adds
+    -rotor_drag_coeff * |omega| * v_air_in_plane; body_drag_cda_m2: drag area Cd*A [m^2] per body
+    axis (x, y, z): F_i = -0.5 rho Cd A_i |v_i| v_i on the air-relative body velocity;
+    radius_m: collision radius of the airframe.
     Optional (defaults 0 / simulator-side): prop_diameter_m (battery current model),
     avionics_current_a (constant electrical load [A]), gear_height_m (CG height above the
     ground when resting on the landing gear [m]), gear_radius_m (horizontal distance of the
-    gear feet from the CG [m]). The linear drag acts in the rotor plane (body x/y), like
-    Gazebo's rotor drag; the quadratic drag on all three body axes (see airframe/data/README.md).
+    gear feet from the CG [m]). Sources of every number: airframe/data/README.md.
     """
 
     name: str
@@ -56,8 +59,8 @@ class VehicleSpec:
     km_m: float
     tau_up_s: float
     tau_down_s: float
-    drag_coeff_n_per_m_s: float
-    quad_drag: float
+    rotor_drag_coeff: float
+    body_drag_cda_m2: tuple[float, float, float]
     radius_m: float
     max_rotor_speed_rad_s: float
     prop_diameter_m: float = 0.0
@@ -69,6 +72,27 @@ class VehicleSpec:
     def thrust_coeff_n_s2(self) -> float:
         """Rotor thrust coefficient c_f [N/(rad/s)^2]: thrust = c_f * omega^2 (max at max speed)."""
         return self.max_thrust_n / self.max_rotor_speed_rad_s**2
+
+    @property
+    def hover_rotor_speed_rad_s(self) -> float:
+        """Rotor speed at which all rotors together carry the weight [rad/s]."""
+        return math.sqrt(self.mass_kg * GRAVITY_M_S2 / len(self.rotors) / self.thrust_coeff_n_s2)
+
+    @property
+    def drag_coeff_n_per_m_s(self) -> float:
+        """Total in-plane rotor drag at hover rotor speed [N/(m/s)] (the simulator scales it
+        with each rotor's speed; this is its linearisation for feed-forward models)."""
+        return self.rotor_drag_coeff * len(self.rotors) * self.hover_rotor_speed_rad_s
+
+    @property
+    def body_drag_quad_n_per_m2_s2(self) -> tuple[float, float, float]:
+        """0.5 rho Cd A per body axis [N/(m/s)^2] at sea-level ISA density."""
+        return tuple(0.5 * AIR_DENSITY_KG_M3 * a for a in self.body_drag_cda_m2)
+
+    @property
+    def quad_drag(self) -> float:
+        """Horizontal (body x) quadratic body drag [N/(m/s)^2] for feed-forward models."""
+        return self.body_drag_quad_n_per_m2_s2[0]
 
     @property
     def max_total_thrust_n(self) -> float:
@@ -87,6 +111,11 @@ class VehicleSpec:
     def thrust_n_to_norm(self, thrust_n: float) -> float:
         """Total thrust [N] -> normalised collective thrust, clipped to [0..1]."""
         return min(max(thrust_n / self.max_total_thrust_n, 0.0), 1.0)
+
+
+def _three_floats(value: object) -> tuple[float, float, float]:
+    x, y, z = (float(v) for v in value)  # type: ignore[union-attr]
+    return (x, y, z)
 
 
 def available_vehicles() -> list[str]:
@@ -123,8 +152,8 @@ def load_vehicle_spec(name: str) -> VehicleSpec:
             km_m=float(raw["km_m"]),
             tau_up_s=float(raw["tau_up_s"]),
             tau_down_s=float(raw["tau_down_s"]),
-            drag_coeff_n_per_m_s=float(raw["drag_coeff_n_per_m_s"]),
-            quad_drag=float(raw.get("quad_drag", 0.0)),
+            rotor_drag_coeff=float(raw["rotor_drag_coeff"]),
+            body_drag_cda_m2=_three_floats(raw["body_drag_cda_m2"]),
             radius_m=float(raw["radius_m"]),
             max_rotor_speed_rad_s=float(raw["max_rotor_speed_rad_s"]),
             prop_diameter_m=float(raw.get("prop_diameter_m", 0.0)),
@@ -145,4 +174,7 @@ def load_vehicle_spec(name: str) -> VehicleSpec:
         value = getattr(spec, field)
         if not (math.isfinite(value) and value > 0):
             raise VehicleSpecError(f"{path}: {field} must be > 0, got {value}")
+    if not (math.isfinite(spec.rotor_drag_coeff) and spec.rotor_drag_coeff >= 0) or not all(
+            math.isfinite(a) and a >= 0 for a in spec.body_drag_cda_m2):
+        raise VehicleSpecError(f"{path}: rotor_drag_coeff and body_drag_cda_m2 must be >= 0")
     return spec

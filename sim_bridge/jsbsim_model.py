@@ -7,9 +7,13 @@ rewrite it), so the two can never silently diverge.
 
 What JSBSim does: 6-DoF rigid body on a rotating WGS84 Earth, gravity, the six rotor thrusts as
 `<external_reactions>` forces at the PX4 Hexarotor X positions (motor order as PX4), the summed
-yaw reaction as an external `<moment>`, airframe drag on the air-relative velocity in
+yaw reaction as an external `<moment>`, drag on the air-relative body velocity in
 `<aerodynamics>` (so JSBSim's wind properties push the vehicle physically), and STRUCTURE ground
-contacts (four landing-gear feet, plus three motor hubs for crashes).
+contacts (four landing-gear feet, plus three motor hubs for crashes). Drag, as Gazebo's motor
+model applies it plus a body term: in the rotor plane (body x, y) each rotor adds
+-rotor_drag_coeff * |omega_i| * v_air, so the summed term is -rotor_drag_coeff * sum|omega| *
+v_air with sum|omega| set each step from the motor model (it vanishes as the rotors slow); on
+each body axis the bluff body adds -0.5 rho CdA_i |v_i| v_i.
 
 What Python does here: first-order rotor-speed lag with separate spin-up / spin-down time
 constants, rotor speed and thrust limits, unit conversion, and fast property access through
@@ -34,6 +38,7 @@ N_TO_LBF = 1.0 / 4.4482216152605
 NM_TO_LBFFT = N_TO_LBF / 0.3048
 FT_TO_M = 0.3048
 M_TO_FT = 1.0 / 0.3048
+ROTOR_SPEED_SUM_PROP = "aero/rotor-speed-sum-rad_s"  # sum over rotors of |omega| [rad/s]
 
 # Ground contact: natural frequency and damping ratio of the vehicle on its gear (sets the
 # JSBSim spring/damper so the static compression is g / omega^2, about 3 mm).
@@ -88,8 +93,10 @@ def render_aircraft_xml(spec: VehicleSpec) -> str:
     feet = gear_feet_frd_m(spec)
     k_foot = k_total / len(feet)
     c_foot = c_total / len(feet)
-    lin = spec.drag_coeff_n_per_m_s * FT_TO_M * N_TO_LBF  # lbf per ft/s
-    quad = spec.quad_drag * FT_TO_M * FT_TO_M * N_TO_LBF  # lbf per (ft/s)^2
+    # rotor drag: -rotor_drag_coeff * sum|omega| * v_in_plane (sum set each step); lbf per
+    # (ft/s) per (rad/s)
+    lam = spec.rotor_drag_coeff * FT_TO_M * N_TO_LBF
+    quads = [q * FT_TO_M * FT_TO_M * N_TO_LBF for q in spec.body_drag_quad_n_per_m2_s2]
 
     def loc(x_frd: float, y_frd: float, z_frd: float, indent: str) -> str:
         # structural frame: x aft, y right, z up; CG at the structural origin
@@ -112,13 +119,14 @@ def render_aircraft_xml(spec: VehicleSpec) -> str:
             "    </contact>\n"
         )
 
-    def drag_axis(axis: str, vel_prop: str, linear: bool) -> str:
+    def drag_axis(axis: str, vel_prop: str, quad: float, in_rotor_plane: bool) -> str:
         terms = ""
-        if linear:
+        if in_rotor_plane:
             terms += (
                 f'      <function name="aero/force/{axis.lower()}-rotor-drag-lbs">\n'
                 "        <product>\n"
-                f"          <value> {_fmt(-lin)} </value>\n"
+                f"          <value> {_fmt(-lam)} </value>\n"
+                f"          <property> {ROTOR_SPEED_SUM_PROP} </property>\n"
                 f"          <property> {vel_prop} </property>\n"
                 "        </product>\n"
                 "      </function>\n"
@@ -192,9 +200,10 @@ def render_aircraft_xml(spec: VehicleSpec) -> str:
         "    </moment>\n"
         "  </external_reactions>\n"
         "  <aerodynamics>\n"
-        + drag_axis("X", "velocities/u-aero-fps", True)
-        + drag_axis("Y", "velocities/v-aero-fps", True)
-        + drag_axis("Z", "velocities/w-aero-fps", False)
+        f'    <property value="0"> {ROTOR_SPEED_SUM_PROP} </property>\n'
+        + drag_axis("X", "velocities/u-aero-fps", quads[0], True)
+        + drag_axis("Y", "velocities/v-aero-fps", quads[1], True)
+        + drag_axis("Z", "velocities/w-aero-fps", quads[2], False)
         + "  </aerodynamics>\n"
         "</fdm_config>\n"
     )
@@ -331,6 +340,7 @@ class JSBSimHexa:
             node(f"external_reactions/rotor{i}/magnitude") for i in range(1, len(spec.rotors) + 1)
         ]
         self._moment_node = node("external_reactions/yaw_reaction/magnitude-lbsft")
+        self._speed_sum_node = node(ROTOR_SPEED_SUM_PROP)
         self._n_lat = node("position/lat-geod-rad")
         self._n_lon = node("position/long-gc-rad")
         self._n_alt = node("position/h-sl-meters")
@@ -350,7 +360,8 @@ class JSBSimHexa:
         )
         n_contacts = len(gear_feet_frd_m(spec)) + len(crash_hub_indices(spec))
         self._wow_nodes = [node(f"contact/unit[{i}]/WOW") for i in range(n_contacts)]
-        if any(n is None for n in self._wow_nodes) or any(n is None for n in self._force_nodes):
+        if (any(n is None for n in self._wow_nodes) or any(n is None for n in self._force_nodes)
+                or self._speed_sum_node is None):
             raise RuntimeError(f"JSBSim model {spec.name} lacks expected properties")
 
         ct = spec.thrust_coeff_n_s2
@@ -374,6 +385,7 @@ class JSBSimHexa:
         a_down = self._a_down
         sqrt = math.sqrt
         yaw = 0.0
+        speed_sum = 0.0
         for i, c in enumerate(thrust_cmd_n):
             w_cmd = sqrt(c / ct) if c > 0.0 else 0.0
             if w_cmd > w_max:
@@ -381,10 +393,12 @@ class JSBSimHexa:
             w = speeds[i]
             w += (w_cmd - w) * (a_up if w_cmd > w else a_down)
             speeds[i] = w
+            speed_sum += w
             thrusts[i] = t = ct * w * w
             yaw += self._yaw_gain[i] * t
             self._force_nodes[i].set_double_value(t * N_TO_LBF)
         self._moment_node.set_double_value(yaw * NM_TO_LBFFT)
+        self._speed_sum_node.set_double_value(speed_sum)
         self.fdm.run()
         self.t_s += self.dt_s
 

@@ -19,7 +19,7 @@ def make_spec(mass_kg: float = 2.25, max_thrust_n: float = 9.0) -> VehicleSpec:
     return VehicleSpec(
         name="test_hexa", mass_kg=mass_kg, inertia_kg_m2=np.diag([0.011, 0.015, 0.021]),
         arm_m=0.24, rotors=rotors, max_thrust_n=max_thrust_n, km_m=0.06, tau_up_s=0.0125,
-        tau_down_s=0.025, drag_coeff_n_per_m_s=0.1, quad_drag=0.0, radius_m=0.35,
+        tau_down_s=0.025, rotor_drag_coeff=1.0e-4, body_drag_cda_m2=(0.0, 0.0, 0.0), radius_m=0.35,
         max_rotor_speed_rad_s=1500.0,
     )  # fmt: skip
 

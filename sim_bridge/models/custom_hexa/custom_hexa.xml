@@ -176,16 +176,18 @@
     </moment>
   </external_reactions>
   <aerodynamics>
+    <property value="0"> aero/rotor-speed-sum-rad_s </property>
     <axis name="X" frame="BODY">
       <function name="aero/force/x-rotor-drag-lbs">
         <product>
-          <value> -0.0342608829 </value>
+          <value> -4.04278419e-06 </value>
+          <property> aero/rotor-speed-sum-rad_s </property>
           <property> velocities/u-aero-fps </property>
         </product>
       </function>
       <function name="aero/force/x-body-drag-lbs">
         <product>
-          <value> -0.000417708685 </value>
+          <value> -0.000243054241 </value>
           <property> velocities/u-aero-fps </property>
           <abs><property> velocities/u-aero-fps </property></abs>
         </product>
@@ -194,13 +196,14 @@
     <axis name="Y" frame="BODY">
       <function name="aero/force/y-rotor-drag-lbs">
         <product>
-          <value> -0.0342608829 </value>
+          <value> -4.04278419e-06 </value>
+          <property> aero/rotor-speed-sum-rad_s </property>
           <property> velocities/v-aero-fps </property>
         </product>
       </function>
       <function name="aero/force/y-body-drag-lbs">
         <product>
-          <value> -0.000417708685 </value>
+          <value> -0.000281431226 </value>
           <property> velocities/v-aero-fps </property>
           <abs><property> velocities/v-aero-fps </property></abs>
         </product>
@@ -209,7 +212,7 @@
     <axis name="Z" frame="BODY">
       <function name="aero/force/z-body-drag-lbs">
         <product>
-          <value> -0.000417708685 </value>
+          <value> -0.000447731496 </value>
           <property> velocities/w-aero-fps </property>
           <abs><property> velocities/w-aero-fps </property></abs>
         </product>

@@ -176,16 +176,18 @@
     </moment>
   </external_reactions>
   <aerodynamics>
+    <property value="0"> aero/rotor-speed-sum-rad_s </property>
     <axis name="X" frame="BODY">
       <function name="aero/force/x-rotor-drag-lbs">
         <product>
-          <value> -0.219269651 </value>
+          <value> -5.52578706e-05 </value>
+          <property> aero/rotor-speed-sum-rad_s </property>
           <property> velocities/u-aero-fps </property>
         </product>
       </function>
       <function name="aero/force/x-body-drag-lbs">
         <product>
-          <value> -0.000835417369 </value>
+          <value> -0.000703578066 </value>
           <property> velocities/u-aero-fps </property>
           <abs><property> velocities/u-aero-fps </property></abs>
         </product>
@@ -194,13 +196,14 @@
     <axis name="Y" frame="BODY">
       <function name="aero/force/y-rotor-drag-lbs">
         <product>
-          <value> -0.219269651 </value>
+          <value> -5.52578706e-05 </value>
+          <property> aero/rotor-speed-sum-rad_s </property>
           <property> velocities/v-aero-fps </property>
         </product>
       </function>
       <function name="aero/force/y-body-drag-lbs">
         <product>
-          <value> -0.000835417369 </value>
+          <value> -0.00083150135 </value>
           <property> velocities/v-aero-fps </property>
           <abs><property> velocities/v-aero-fps </property></abs>
         </product>
@@ -209,7 +212,7 @@
     <axis name="Z" frame="BODY">
       <function name="aero/force/z-body-drag-lbs">
         <product>
-          <value> -0.000835417369 </value>
+          <value> -0.00140715613 </value>
           <property> velocities/w-aero-fps </property>
           <abs><property> velocities/w-aero-fps </property></abs>
         </product>
