@@ -125,10 +125,14 @@ def test_wind_step_in_position_hold_leans_into_it_and_integrators_bring_it_back(
 
 
 @pytest.mark.xfail(strict=True, reason=(
-    "issue 3 asks for <= 0.5 m; measured peak 0.58 m (custom_hexa) and 0.66 m (typhoon_h480) "
+    "issue 3 asks for <= 0.5 m; measured peak 0.55 m (custom_hexa) and 0.62 m (typhoon_h480) "
+    "on the per-rotor-speed drag model (issue 14; 0.58 / 0.66 m on the former constant drag) "
     "with the PX4 gains of their parameter files; a linear model of the same cascade "
-    "(MPC_XY_P, MPC_XY_VEL_*_ACC, attitude lag) with the same drag gives 0.59 m / 0.64 m, "
-    "so the figure needs stiffer position/velocity gains, not a different simulator"))
+    "(MPC_XY_P 0.95, MPC_XY_VEL_*_ACC, attitude lag 1/MC_PITCH_P) with the same drag gives "
+    "0.56 / 0.57 m and needs MPC_XY_P ~1.2 (hexa) / ~1.4 (typhoon) for 0.5 m. Gazebo's "
+    "typhoon_h480 (PX4 SITL) applies the same rotor drag law and coefficient, so PX4 SITL "
+    "with these gains would miss it too: the figure needs stiffer gains, not a different "
+    "simulator"))
 @pytest.mark.parametrize("vehicle", ["custom_hexa", "typhoon_h480"])
 def test_wind_step_in_position_hold_stays_within_0_5_m(vehicle):
     s = _wind_step_hold(vehicle, PositionSetpoint((0.0, 0.0, -2.0)))
