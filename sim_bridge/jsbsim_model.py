@@ -16,8 +16,10 @@ v_air with sum|omega| set each step from the motor model (it vanishes as the rot
 each body axis the bluff body adds -0.5 rho CdA_i |v_i| v_i.
 
 What Python does here: first-order rotor-speed lag with separate spin-up / spin-down time
-constants, rotor speed and thrust limits, unit conversion, and fast property access through
-cached property nodes. Frames: body FRD, local NED about the start point (the CG at rest).
+constants, rotor speed and thrust limits, Gazebo's thrust reduction with the axial air speed
+(thrust = c_f omega^2 (1 - |w_air| / 25 m/s), w_air the air-relative body-z velocity), unit
+conversion, and fast property access through cached property nodes. Frames: body FRD, local
+NED about the start point (the CG at rest).
 """
 
 from __future__ import annotations
@@ -39,6 +41,10 @@ NM_TO_LBFFT = N_TO_LBF / 0.3048
 FT_TO_M = 0.3048
 M_TO_FT = 1.0 / 0.3048
 ROTOR_SPEED_SUM_PROP = "aero/rotor-speed-sum-rad_s"  # sum over rotors of |omega| [rad/s]
+# Gazebo's motor model scales each rotor's thrust by 1 - |v_axial| / 25 m/s (air-relative
+# velocity along the rotor axis; "at 25 m/s the rotor will not produce any force anymore")
+AXIAL_ZERO_THRUST_M_S = 25.0
+_AXIAL_PER_FPS = FT_TO_M / AXIAL_ZERO_THRUST_M_S
 
 # Ground contact: natural frequency and damping ratio of the vehicle on its gear (sets the
 # JSBSim spring/damper so the static compression is g / omega^2, about 3 mm).
@@ -341,6 +347,7 @@ class JSBSimHexa:
         ]
         self._moment_node = node("external_reactions/yaw_reaction/magnitude-lbsft")
         self._speed_sum_node = node(ROTOR_SPEED_SUM_PROP)
+        self._w_aero_node = node("velocities/w-aero-fps")
         self._n_lat = node("position/lat-geod-rad")
         self._n_lon = node("position/long-gc-rad")
         self._n_alt = node("position/h-sl-meters")
@@ -386,6 +393,10 @@ class JSBSimHexa:
         sqrt = math.sqrt
         yaw = 0.0
         speed_sum = 0.0
+        axial = 1.0 - abs(self._w_aero_node.get_double_value()) * _AXIAL_PER_FPS
+        if axial < 0.0:
+            axial = 0.0
+        ct_eff = ct * axial
         for i, c in enumerate(thrust_cmd_n):
             w_cmd = sqrt(c / ct) if c > 0.0 else 0.0
             if w_cmd > w_max:
@@ -394,7 +405,7 @@ class JSBSimHexa:
             w += (w_cmd - w) * (a_up if w_cmd > w else a_down)
             speeds[i] = w
             speed_sum += w
-            thrusts[i] = t = ct * w * w
+            thrusts[i] = t = ct_eff * w * w
             yaw += self._yaw_gain[i] * t
             self._force_nodes[i].set_double_value(t * N_TO_LBF)
         self._moment_node.set_double_value(yaw * NM_TO_LBFFT)
