@@ -15,7 +15,7 @@ import pytest
 
 from airframe.spec import GRAVITY_M_S2, VehicleSpec, load_vehicle_spec
 from contract.frames import tilt_of
-from sim_bridge.jsbsim_model import FT_TO_M, N_TO_LBF, JSBSimHexa
+from sim_bridge.jsbsim_model import AXIAL_ZERO_THRUST_M_S, FT_TO_M, N_TO_LBF, JSBSimHexa
 from sim_bridge.world import StepWind, World
 from tests.test_sim_flight import airborne, sample
 
@@ -35,7 +35,8 @@ def drag_body_n(spec: VehicleSpec, v_air_body: np.ndarray, rotor_speed_sum: floa
 
 def steady_tilt_in_wind_rad(spec: VehicleSpec, wind_m_s: float) -> float:
     """Pitch at which thrust, drag and weight balance for a vehicle at rest in a horizontal
-    wind along body x (equal rotor speeds); bisection on the horizontal force balance."""
+    wind along body x (equal rotor speeds, thrust reduced by the axial air speed as Gazebo
+    does); bisection on the horizontal force balance."""
     n = len(spec.rotors)
     ct = spec.thrust_coeff_n_s2
     w_world = np.array([wind_m_s, 0.0, 0.0])  # air velocity NED; vehicle at rest
@@ -44,12 +45,13 @@ def steady_tilt_in_wind_rad(spec: VehicleSpec, wind_m_s: float) -> float:
         c, s = math.cos(theta), math.sin(theta)
         r = np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])  # body -> NED, pitch theta
         v_air_b = r.T @ (-w_world)
+        axial = max(0.0, 1.0 - abs(v_air_b[2]) / AXIAL_ZERO_THRUST_M_S)
         thrust = spec.mass_kg * GRAVITY_M_S2 / c
         for _ in range(50):  # vertical balance, thrust depends on the rotor speed
-            speed_sum = n * math.sqrt(thrust / n / ct)
+            speed_sum = n * math.sqrt(thrust / n / (ct * axial))
             f_w = r @ (drag_body_n(spec, v_air_b, speed_sum) + np.array([0.0, 0.0, -thrust]))
             thrust += (f_w[2] + spec.mass_kg * GRAVITY_M_S2) / c
-        speed_sum = n * math.sqrt(thrust / n / ct)
+        speed_sum = n * math.sqrt(thrust / n / (ct * axial))
         f_w = r @ (drag_body_n(spec, v_air_b, speed_sum) + np.array([0.0, 0.0, -thrust]))
         return f_w[0]
 
@@ -139,24 +141,24 @@ def test_steady_wind_hold_keeps_altitude_and_leans_as_drag_over_weight(vehicle, 
 
 
 def test_typhoon_cannot_hold_9_m_s_within_the_tilt_limit():
-    """Gazebo's Typhoon rotor drag (3.17 N/(m/s) at hover) needs 50.7 deg of tilt to stand in
+    """Gazebo's Typhoon rotor drag (3.17 N/(m/s) at hover) needs 54.5 deg of tilt to stand in
     a 9 m/s wind, more than MPC_TILTMAX_AIR = 45 deg: PX4 tilts to the limit and is blown
-    downwind (measured: 50 m in 40 s), altitude kept within 0.7 m (vertical thrust first)."""
+    downwind (measured: 70 m in 40 s), altitude kept within 0.3 m (vertical thrust first)."""
     spec = load_vehicle_spec("typhoon_h480")
-    assert math.degrees(steady_tilt_in_wind_rad(spec, 9.0)) == pytest.approx(50.7, abs=0.1)
+    assert math.degrees(steady_tilt_in_wind_rad(spec, 9.0)) == pytest.approx(54.5, abs=0.1)
     s = _steady_wind_hold("typhoon_h480", 9.0)
     late = s["t"] > 30.0
     tilt = np.degrees([tilt_of(tuple(q)) for q in s["q"][late]])
     assert tilt.mean() == pytest.approx(45.0, abs=0.5)
     assert s["vel"][late, 0].min() > 1.0, "drifting downwind"
-    assert np.abs(-s["pos"][:, 2] - 2.0).max() < 0.7
+    assert np.abs(-s["pos"][:, 2] - 2.0).max() < 0.3
 
 
 def _idle_fall(spec: VehicleSpec, wind_n_m_s: float = 0.0) -> tuple[JSBSimHexa, list]:
-    """Climb at full thrust for 3 s, then every rotor at idle: (model, [(t, vd, alt)])."""
+    """Climb at full thrust for 8 s, then every rotor at idle: (model, [(t, vd, alt)])."""
     m = JSBSimHexa(spec)
     n = len(spec.rotors)
-    for _ in range(int(3.0 / m.dt_s)):
+    for _ in range(int(8.0 / m.dt_s)):
         m.step([spec.max_thrust_n] * n)
     m.set_wind_ned(wind_n_m_s, 0.0, 0.0)
     idle = spec.thrust_coeff_n_s2 * (IDLE_SPEED_FRACTION * spec.max_rotor_speed_rad_s) ** 2
@@ -168,8 +170,8 @@ def _idle_fall(spec: VehicleSpec, wind_n_m_s: float = 0.0) -> tuple[JSBSimHexa, 
 
 
 # terminal descent speed at idle, level, from the model's vertical CdA (README):
-# typhoon_h480 17.9 m/s, custom_hexa 24.9 m/s
-TERMINAL_M_S = {"typhoon_h480": 17.9, "custom_hexa": 24.9}
+# typhoon_h480 18.0 m/s, custom_hexa 25.2 m/s (idle thrust falls with the descent speed)
+TERMINAL_M_S = {"typhoon_h480": 18.0, "custom_hexa": 25.2}
 
 
 @pytest.mark.parametrize("vehicle", VEHICLES)
@@ -179,8 +181,11 @@ def test_terminal_descent_at_idle_is_set_by_the_vertical_drag_area(vehicle):
     vd = np.array([r[1] for r in rows])
     idle_thrust = len(spec.rotors) * spec.thrust_coeff_n_s2 * (
         IDLE_SPEED_FRACTION * spec.max_rotor_speed_rad_s) ** 2
-    model = math.sqrt((spec.mass_kg * GRAVITY_M_S2 - idle_thrust)
-                      / spec.body_drag_quad_n_per_m2_s2[2])
+    model = 20.0
+    for _ in range(50):  # idle thrust falls with the descent speed (Gazebo's axial factor)
+        lift = idle_thrust * max(0.0, 1.0 - model / AXIAL_ZERO_THRUST_M_S)
+        model = math.sqrt((spec.mass_kg * GRAVITY_M_S2 - lift)
+                          / spec.body_drag_quad_n_per_m2_s2[2])
     assert vd.max() == pytest.approx(model, rel=0.02)
     assert model == pytest.approx(TERMINAL_M_S[vehicle], abs=0.05)
     assert 10.0 < vd.max() < 30.0  # a falling bluff body of this size and mass

@@ -125,7 +125,7 @@ def test_wind_step_in_position_hold_leans_into_it_and_integrators_bring_it_back(
 
 
 @pytest.mark.xfail(strict=True, reason=(
-    "issue 3 asks for <= 0.5 m; measured peak 0.55 m (custom_hexa) and 0.62 m (typhoon_h480) "
+    "issue 3 asks for <= 0.5 m; measured peak 0.56 m (custom_hexa) and 0.61 m (typhoon_h480) "
     "on the per-rotor-speed drag model (issue 14; 0.58 / 0.66 m on the former constant drag) "
     "with the PX4 gains of their parameter files; a linear model of the same cascade "
     "(MPC_XY_P 0.95, MPC_XY_VEL_*_ACC, attitude lag 1/MC_PITCH_P) with the same drag gives "
