@@ -28,7 +28,8 @@ CASES = [(name, ctl) for name, path in SCENARIOS.items()
 KNOWN_MISSES: dict[tuple[str, str], dict[str, str]] = {
     ("gust-while-hovering", "trajectory"): {
         "min_clearance_m": "returning on its position error, trajectory tracking overshoots "
-                           "towards the wall: clearance 0.497 m (< 0.5 m)",
+                           "towards the wall: clearance 0.488 m (< 0.5 m; 0.497 m before the "
+                           "per-rotor-speed drag of issue 14)",
     },
     ("hover-sequence", "velocity"): {
         "xte_max_m": "the field stops abruptly at the end of the last line (0.3 m/s to the "
@@ -40,7 +41,8 @@ KNOWN_MISSES: dict[tuple[str, str], dict[str, str]] = {
     },
     ("traversal-reversal", "velocity"): {
         "xte_max_m": "flying back, the field stops at the line's start point; PX4's velocity "
-                     "loop overshoots it by 0.063 m (> 0.05 m); sideways it stays within 1 mm",
+                     "loop overshoots it by 0.060 m (> 0.05 m; 0.063 m before issue 14's "
+                     "drag model); sideways it stays within 1 mm",
     },
 }
 

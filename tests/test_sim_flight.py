@@ -14,6 +14,7 @@ from contract.frames import quat_dcm_z, tilt_of
 from contract.setpoints import PositionSetpoint, VelocitySetpoint
 from sim_bridge.control.flight_tasks import Hold, ReturnToLaunch, Takeoff
 from sim_bridge.core import SimCore
+from sim_bridge.jsbsim_model import AXIAL_ZERO_THRUST_M_S
 from sim_bridge.simulation import Simulation
 from sim_bridge.world import (
     Cylinder,
@@ -304,17 +305,22 @@ def test_thrust_moment_setpoint_goes_straight_into_the_mixer():
     core.set_setpoint(ThrustMomentSetpoint(1.2 * weight, (0.0, 0.0, 0.0)))
     core.step(int(0.5 * core.physics_hz))
     total = float(np.sum(core.rotor_thrusts_n))
-    assert total == pytest.approx(1.2 * weight, rel=1e-3)
+    # level and climbing in still air: the rotors deliver the command times Gazebo's axial
+    # factor 1 - |climb speed| / 25 m/s (sim_bridge/jsbsim_model.py)
+    axial = 1.0 - abs(core.truth.vel_ned_m_s[2]) / AXIAL_ZERO_THRUST_M_S
+    assert total == pytest.approx(1.2 * weight * axial, rel=1e-3)
     assert core.truth.vel_ned_m_s[2] < -0.5  # climbing
     roll_moment = 0.01
     core.set_setpoint(ThrustMomentSetpoint(weight, (roll_moment, 0.0, 0.0)))
     core.step(int(0.2 * core.physics_hz))  # motors settle (tau <= 30 ms)
-    assert core.mixer.wrench(core.rotor_thrusts_n)[1] == pytest.approx(roll_moment, rel=5e-3)
+    axial = 1.0 - abs(core.truth.vel_ned_m_s[2]) / AXIAL_ZERO_THRUST_M_S  # still climbing
+    assert core.mixer.wrench(core.rotor_thrusts_n)[1] == pytest.approx(roll_moment * axial,
+                                                                       rel=5e-3)
     w0 = core.truth.omega_frd_rad_s[0]
     core.step(int(0.05 * core.physics_hz))
     # open loop: p' = M / Ixx, no controller fighting back
     p_dot = (core.truth.omega_frd_rad_s[0] - w0) / 0.05
-    assert p_dot == pytest.approx(roll_moment / core.spec.inertia_kg_m2[0][0], rel=0.03)
+    assert p_dot == pytest.approx(roll_moment * axial / core.spec.inertia_kg_m2[0][0], rel=0.03)
 
 
 def test_velocity_setpoint_yaw_and_yaw_rate():
