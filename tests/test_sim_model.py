@@ -13,6 +13,8 @@ import pytest
 from airframe.params import load_vehicle_params
 from airframe.spec import DATA_DIR, GRAVITY_M_S2, load_vehicle_spec
 from sim_bridge.jsbsim_model import (
+    AXIAL_ZERO_THRUST_M_S,
+    FT_TO_M,
     JSBSimHexa,
     ModelMismatchError,
     check_model_file,
@@ -165,10 +167,13 @@ def test_motor_lag_time_constants_and_speed_limit():
         m.step([1e6] * 6)  # far above the limit: clipped to max speed
     w = m.rotor_speed_rad_s[0]
     assert w == pytest.approx(w_max * (1 - math.exp(-n_up * m.dt_s / spec.tau_up_s)), rel=1e-9)
-    for _ in range(400):
+    for _ in range(399):
         m.step([1e6] * 6)
+    # climbing fast now: Gazebo's axial factor 1 - |w_air| / 25 m/s, w_air as of this step
+    axial = 1.0 - abs(m.fdm["velocities/w-aero-fps"]) * FT_TO_M / AXIAL_ZERO_THRUST_M_S
+    m.step([1e6] * 6)
     assert m.rotor_speed_rad_s[0] == pytest.approx(w_max, rel=1e-6)
-    assert m.rotor_thrust_n[0] == pytest.approx(spec.max_thrust_n, rel=1e-6)
+    assert m.rotor_thrust_n[0] == pytest.approx(spec.max_thrust_n * axial, rel=1e-6)
     n_down = round(spec.tau_down_s / m.dt_s)
     for _ in range(n_down):
         m.step([0.0] * 6)
