@@ -14,6 +14,7 @@ from contract.frames import quat_dcm_z, tilt_of
 from contract.setpoints import PositionSetpoint, VelocitySetpoint
 from sim_bridge.control.flight_tasks import Hold, ReturnToLaunch, Takeoff
 from sim_bridge.core import SimCore
+from sim_bridge.jsbsim_model import AXIAL_ZERO_THRUST_M_S
 from sim_bridge.simulation import Simulation
 from sim_bridge.world import (
     Cylinder,
@@ -125,10 +126,14 @@ def test_wind_step_in_position_hold_leans_into_it_and_integrators_bring_it_back(
 
 
 @pytest.mark.xfail(strict=True, reason=(
-    "issue 3 asks for <= 0.5 m; measured peak 0.58 m (custom_hexa) and 0.66 m (typhoon_h480) "
+    "issue 3 asks for <= 0.5 m; measured peak 0.56 m (custom_hexa) and 0.61 m (typhoon_h480) "
+    "on the per-rotor-speed drag model (issue 14; 0.58 / 0.66 m on the former constant drag) "
     "with the PX4 gains of their parameter files; a linear model of the same cascade "
-    "(MPC_XY_P, MPC_XY_VEL_*_ACC, attitude lag) with the same drag gives 0.59 m / 0.64 m, "
-    "so the figure needs stiffer position/velocity gains, not a different simulator"))
+    "(MPC_XY_P 0.95, MPC_XY_VEL_*_ACC, attitude lag 1/MC_PITCH_P) with the same drag gives "
+    "0.56 / 0.57 m and needs MPC_XY_P ~1.2 (hexa) / ~1.4 (typhoon) for 0.5 m. Gazebo's "
+    "typhoon_h480 (PX4 SITL) applies the same rotor drag law and coefficient, so PX4 SITL "
+    "with these gains would miss it too: the figure needs stiffer gains, not a different "
+    "simulator"))
 @pytest.mark.parametrize("vehicle", ["custom_hexa", "typhoon_h480"])
 def test_wind_step_in_position_hold_stays_within_0_5_m(vehicle):
     s = _wind_step_hold(vehicle, PositionSetpoint((0.0, 0.0, -2.0)))
@@ -300,17 +305,22 @@ def test_thrust_moment_setpoint_goes_straight_into_the_mixer():
     core.set_setpoint(ThrustMomentSetpoint(1.2 * weight, (0.0, 0.0, 0.0)))
     core.step(int(0.5 * core.physics_hz))
     total = float(np.sum(core.rotor_thrusts_n))
-    assert total == pytest.approx(1.2 * weight, rel=1e-3)
+    # level and climbing in still air: the rotors deliver the command times Gazebo's axial
+    # factor 1 - |climb speed| / 25 m/s (sim_bridge/jsbsim_model.py)
+    axial = 1.0 - abs(core.truth.vel_ned_m_s[2]) / AXIAL_ZERO_THRUST_M_S
+    assert total == pytest.approx(1.2 * weight * axial, rel=1e-3)
     assert core.truth.vel_ned_m_s[2] < -0.5  # climbing
     roll_moment = 0.01
     core.set_setpoint(ThrustMomentSetpoint(weight, (roll_moment, 0.0, 0.0)))
     core.step(int(0.2 * core.physics_hz))  # motors settle (tau <= 30 ms)
-    assert core.mixer.wrench(core.rotor_thrusts_n)[1] == pytest.approx(roll_moment, rel=5e-3)
+    axial = 1.0 - abs(core.truth.vel_ned_m_s[2]) / AXIAL_ZERO_THRUST_M_S  # still climbing
+    assert core.mixer.wrench(core.rotor_thrusts_n)[1] == pytest.approx(roll_moment * axial,
+                                                                       rel=5e-3)
     w0 = core.truth.omega_frd_rad_s[0]
     core.step(int(0.05 * core.physics_hz))
     # open loop: p' = M / Ixx, no controller fighting back
     p_dot = (core.truth.omega_frd_rad_s[0] - w0) / 0.05
-    assert p_dot == pytest.approx(roll_moment / core.spec.inertia_kg_m2[0][0], rel=0.03)
+    assert p_dot == pytest.approx(roll_moment * axial / core.spec.inertia_kg_m2[0][0], rel=0.03)
 
 
 def test_velocity_setpoint_yaw_and_yaw_rate():
