@@ -261,9 +261,17 @@ class SimCore:
         return self._armed
 
     def arm(self) -> None:
-        """Arm: rotors may produce thrust (the autopilot does the pre-arm checks)."""
+        """Arm: rotors may produce thrust (the autopilot does the pre-arm checks).
+
+        Arming starts a new flight for the land detector: "has flown" is forgotten and a
+        vehicle on the ground counts as landed from now, so COM_DISARM_LAND cannot undo the
+        arm at once as if the previous landing were this flight's (PX4's commander restarts
+        its landed-disarm timer on arming)."""
         if not self._armed and not self._killed:
             self._armed = True
+            self._has_flown = False
+            if self._landed:
+                self._landed_since_s = self.t_s
             self.cascade.reset()
             self._yaw_sp = self._fdm.euler_rad()[2]
             self._emit("armed")

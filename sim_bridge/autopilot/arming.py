@@ -81,7 +81,6 @@ class Arming:
             if failures:
                 return self._deny("Arming denied: " + "; ".join(failures))
         self.core.arm()
-        self._forget_core_flight()
         self._armed = True
         self._armed_at_s = self.core.t_s
         self._has_flown = False
@@ -96,21 +95,6 @@ class Arming:
         elif self._mode is FlightMode.POSCTL:
             self._enter_stick_mode(now_s, FlightMode.POSCTL)
         return ACCEPTED
-
-    def _forget_core_flight(self) -> None:
-        """A new arming starts a new flight for the core's land detector too.
-
-        SimCore keeps "has flown" and "landed since" from the previous flight across a disarm,
-        so its COM_DISARM_LAND auto-disarm would undo the next arm within one step ("Disarmed
-        after landing" ms after arming). PX4's commander starts its landed-disarm timer afresh
-        on arming and applies COM_DISARM_PRFLT until takeoff. SimCore.arm() should do this
-        itself (sim_bridge/core.py, another room); until then the autopilot does it here.
-        """
-        core = self.core
-        if hasattr(core, "_has_flown"):
-            core._has_flown = False
-        if hasattr(core, "_landed_since_s") and getattr(core, "landed", False):
-            core._landed_since_s = core.t_s
 
     def disarm(self, now_s: float, force: bool = False) -> CommandOutcome:
         """Disarm; in the air only with force (which cuts the motors, like PX4's kill)."""
