@@ -17,6 +17,7 @@ from pydantic import TypeAdapter, ValidationError
 
 from common.atomic_write import atomic_write_text
 from gcs.mission.geometry import compile_path
+from gcs.mission.input_limits import input_limit_problems
 from gcs.mission.model import (
     OBSTACLE_TYPES,
     SCHEMA_ID,
@@ -165,6 +166,9 @@ def mission_from_dict(data: Any, limits: ValidationLimits | None = None) -> Miss
     if not isinstance(data, dict):
         raise MissionError([Problem("", f"a mission must be a JSON object, got "
                                         f"{type(data).__name__}")])
+    over = input_limit_problems(data)  # strict types and hard limits before any geometry
+    if over:
+        raise MissionError(over)
     problems: list[Problem] = []
     if "schema" not in data:
         problems.append(Problem("schema", f"required field is missing (expected {SCHEMA_ID!r})"))

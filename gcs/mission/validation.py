@@ -21,6 +21,12 @@ from pydantic import AfterValidator
 
 from gcs.mission.geometry import compile_segment
 from gcs.mission.model import Defaults, Mission
+from gcs.mission.segment_bounds import (
+    altitude_extremes,
+    farthest_horizontal,
+    first_outside_polygon,
+    piece_of,
+)
 
 
 @dataclass(frozen=True, slots=True)
@@ -160,52 +166,36 @@ def check_speeds(mission: Mission, limits: ValidationLimits = DEFAULT_LIMITS) ->
     return speed_problems(mission.defaults, mission.segments, mission.speed_schedule, limits)
 
 
-def _inside_polygon(n: float, e: float, poly: list[tuple[float, float]]) -> bool:
-    inside = False
-    j = len(poly) - 1
-    for i in range(len(poly)):
-        ni, ei = poly[i]
-        nj, ej = poly[j]
-        if (ei > e) != (ej > e):
-            n_cross = ni + (e - ei) * (nj - ni) / (ej - ei)
-            if n < n_cross:
-                inside = not inside
-        j = i
-    return inside
-
-
 def geofence_problems(fence: Any, segments: Sequence[Any],
                       limits: ValidationLimits = DEFAULT_LIMITS) -> list[Problem]:
-    """Every segment stays inside ``fence`` (checked at points every geofence_step_m);
-    ``None`` segments are skipped."""
+    """Every segment stays inside ``fence``, checked in closed form per segment
+    (:mod:`gcs.mission.segment_bounds`: the farthest point from home, the lowest and highest
+    point, the first point outside the polygon; cost independent of the segment's length).
+    ``None`` segments are skipped; ``limits.geofence_step_m`` is no longer used."""
     if fence is None:
         return []
     problems = []
     for i, seg in enumerate(segments):
         if seg is None:
             continue
-        geom = compile_segment(seg, Defaults(), i)
-        n_pts = max(2, int(math.ceil(geom.length_m / limits.geofence_step_m)) + 1)
-        found: dict[str, str] = {}
-        for k in range(n_pts):
-            s = geom.length_m * k / (n_pts - 1)
-            p = geom.sample(s)[0]
-            horiz = math.hypot(p[0], p[1])
-            alt = -p[2]
-            if "horizontal" not in found and horiz > fence.max_horizontal_m:
-                found["horizontal"] = (
-                    f"leaves the geofence at {_fmt(p)}: {horiz:.2f} m from home "
-                    f"(max_horizontal_m {fence.max_horizontal_m})")
-            if "high" not in found and alt > fence.max_altitude_m:
-                found["high"] = (f"leaves the geofence at {_fmt(p)}: altitude {alt:.2f} m "
-                                 f"(max_altitude_m {fence.max_altitude_m})")
-            if "low" not in found and alt < fence.min_altitude_m:
-                found["low"] = (f"leaves the geofence at {_fmt(p)}: altitude {alt:.2f} m "
-                                f"(min_altitude_m {fence.min_altitude_m})")
-            if ("polygon" not in found and fence.polygon is not None
-                    and not _inside_polygon(p[0], p[1], fence.polygon)):
-                found["polygon"] = f"leaves the geofence polygon at {_fmt(p)}"
-        problems += [Problem(f"segments[{i}]", msg) for msg in found.values()]
+        piece = piece_of(compile_segment(seg, Defaults(), i))
+        found: list[str] = []
+        horiz, p = farthest_horizontal(piece, (0.0, 0.0))
+        if horiz > fence.max_horizontal_m:
+            found.append(f"leaves the geofence at {_fmt(p)}: {horiz:.2f} m from home "
+                         f"(max_horizontal_m {fence.max_horizontal_m})")
+        (low, p_low), (high, p_high) = altitude_extremes(piece)
+        if high > fence.max_altitude_m:
+            found.append(f"leaves the geofence at {_fmt(p_high)}: altitude {high:.2f} m "
+                         f"(max_altitude_m {fence.max_altitude_m})")
+        if low < fence.min_altitude_m:
+            found.append(f"leaves the geofence at {_fmt(p_low)}: altitude {low:.2f} m "
+                         f"(min_altitude_m {fence.min_altitude_m})")
+        if fence.polygon is not None:
+            out = first_outside_polygon(piece, fence.polygon)
+            if out is not None:
+                found.append(f"leaves the geofence polygon at {_fmt(out)}")
+        problems += [Problem(f"segments[{i}]", msg) for msg in found]
     return problems
 
 

@@ -10,7 +10,6 @@ Frames: local NED [m]; speeds [m/s].
 
 from __future__ import annotations
 
-import math
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
@@ -20,6 +19,14 @@ import numpy as np
 from contract.telemetry import VehicleSnapshot
 from gcs.mission.geometry import CompiledPath, compile_path
 from gcs.mission.model import Mission
+from gcs.mission.segment_bounds import (
+    LinePiece,
+    Piece,
+    altitude_extremes,
+    farthest_horizontal,
+    first_outside_polygon,
+    piece_of,
+)
 from gcs.offboard.flight_context import FlightContext
 from gcs.offboard.guidance.guards import CircleFence, PolygonFence, SafetyLimits, check_point
 from gcs.offboard.guidance.guidance_loop import (
@@ -55,6 +62,33 @@ def limits_from_mission(mission: Mission, base: SafetyLimits) -> SafetyLimits:
     )
 
 
+def piece_violation(piece: Piece, limits: SafetyLimits) -> str | None:
+    """The first limit (altitude floor, ceiling, then each fence) a path piece breaks, as
+    "<limit> by <excess> m at (n, e, d)", in closed form (gcs.mission.segment_bounds: no
+    sampling, the same cost for 1 m and 500 km). The guard margin is not required."""
+
+    def at(name: str, excess: float, p: np.ndarray) -> str:
+        n, e, d = (float(x) for x in p)
+        return f"{name} by {excess:.2f} m at ({n:.2f}, {e:.2f}, {d:.2f})"
+
+    (low, p_low), (high, p_high) = altitude_extremes(piece)
+    if limits.alt_floor_m is not None and low < limits.alt_floor_m:
+        return at("altitude floor", limits.alt_floor_m - low, p_low)
+    if limits.alt_ceiling_m is not None and high > limits.alt_ceiling_m:
+        return at("altitude ceiling", high - limits.alt_ceiling_m, p_high)
+    for fence in limits.fences:
+        if isinstance(fence, CircleFence):
+            far, p = farthest_horizontal(piece, fence.center_ne_m)
+            if far > fence.radius_m:
+                return at(fence.name, far - fence.radius_m, p)
+        elif isinstance(fence, PolygonFence):
+            out = first_outside_polygon(piece, fence.vertices_ne_m)
+            if out is not None:
+                v = check_point(out, replace(limits, margin_m=0.0, fences=(fence,)))
+                return at(fence.name, v.excess_m if v is not None else 0.0, out)
+    return None
+
+
 def check_path(
     path: CompiledPath,
     limits: SafetyLimits,
@@ -63,33 +97,22 @@ def check_path(
 ) -> list[str]:
     """Problems that make ``path`` unflyable within ``limits`` (empty: fine).
 
-    Every segment is sampled every ``step_m`` metres and each point checked against the
-    fences and altitude band (outside = problem; the guard margin is not required); speeds
+    Every segment is checked in closed form against the fences and altitude band
+    (:func:`piece_violation`; outside = problem, the guard margin is not required); speeds
     (eta_trav + eta_conv) are checked against ``max_speed_m_s``. With ``transit_from_ned_m``
-    the straight transit from there to the path start is checked too.
+    the straight transit from there to the path start is checked too. ``step_m`` is kept for
+    callers and no longer used (the check was sampled every step_m metres before).
     """
+    del step_m
     problems: list[str] = []
-    no_margin = replace(limits, margin_m=0.0)
-
-    def first_violation(points: list[np.ndarray]) -> str | None:
-        for p in points:
-            v = check_point(p, no_margin)
-            if v is not None:
-                n, e, d = v.point_ned_m
-                return f"{v.limit} by {v.excess_m:.2f} m at ({n:.2f}, {e:.2f}, {d:.2f})"
-        return None
-
     if transit_from_ned_m is not None:
         a = np.asarray(transit_from_ned_m, dtype=float)
         b = np.asarray(path.start_point, dtype=float)
-        n = max(2, int(math.ceil(float(np.linalg.norm(b - a)) / step_m)) + 1)
-        bad = first_violation([a + (b - a) * k / (n - 1) for k in range(n)])
+        bad = piece_violation(LinePiece(a, b), limits)
         if bad:
             problems.append(f"the transit to the path start leaves the limits: {bad}")
     for seg in path.segments:
-        n = max(2, int(math.ceil(seg.length_m / step_m)) + 1)
-        pts = [np.asarray(seg.sample(seg.length_m * k / (n - 1))[0], dtype=float) for k in range(n)]
-        bad = first_violation(pts)
+        bad = piece_violation(piece_of(seg), limits)
         if bad:
             problems.append(f"segment {seg.index} ({seg.kind}) leaves the limits: {bad}")
         speed = float(seg.eta_trav) + float(seg.eta_conv)
