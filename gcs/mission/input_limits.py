@@ -15,6 +15,7 @@ MAX_COORDINATE_M            10 km: any point, radius or fence size [m]
 MAX_TURNS                   100 turns (``arc_deg`` at most 36,000 deg)
 MAX_PATH_LENGTH_M           20 km of path in total (lines + arcs)
 MAX_MAGNITUDE               1e6 for any other number (durations, times, gains)
+MIN_LENGTH_M                1 mm: smallest radius or height
 ==========================  =================================================
 """
 
@@ -32,6 +33,7 @@ MAX_COORDINATE_M = 10_000.0
 MAX_TURNS = 100.0
 MAX_PATH_LENGTH_M = 20_000.0
 MAX_MAGNITUDE = 1e6
+MIN_LENGTH_M = 1e-3
 
 VECTOR_KEYS = {"start", "end", "center", "position", "min", "max", "normal"}
 LENGTH_KEYS = {"radius", "max_horizontal_m", "max_altitude_m", "min_altitude_m", "height"}
@@ -74,8 +76,13 @@ def _vector(loc: str, v: Any, out: list[Problem]) -> None:
 def _object(loc: str, obj: dict[str, Any], out: list[Problem]) -> None:
     for key, v in obj.items():
         where = f"{loc}.{key}" if loc else str(key)
-        if key in VECTOR_KEYS:
+        if key == "type" and not isinstance(v, str):
+            out.append(Problem(where, f"must be a string, got {type(v).__name__}"))
+        elif key in VECTOR_KEYS:
             _vector(where, v, out)
+            if (key == "normal" and isinstance(v, list) and all(map(is_number, v))
+                    and 0.0 < math.fsum(float(x) ** 2 for x in v) < 1e-6):
+                out.append(Problem(where, "must be a vector of length >= 1e-3"))
         elif key in NUMBER_KEYS:
             bound = MAX_COORDINATE_M if key in LENGTH_KEYS else MAX_MAGNITUDE
             if key == "turns":
@@ -85,6 +92,8 @@ def _object(loc: str, obj: dict[str, Any], out: list[Problem]) -> None:
             p = number_problem(where, v, bound)
             if p:
                 out.append(p)
+            elif key in ("radius", "height") and is_number(v) and 0 < abs(v) < MIN_LENGTH_M:
+                out.append(Problem(where, f"{v:g} m is below the resolution {MIN_LENGTH_M} m"))
 
 
 def _path_length(segments: list[Any]) -> float:

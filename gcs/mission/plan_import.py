@@ -58,6 +58,7 @@ from gcs.mission.plan_format import (
     circle_point,
     num,
 )
+from gcs.mission.plan_shape import plan_shape_problems
 from gcs.mission.validation import Problem
 
 
@@ -275,6 +276,9 @@ def plan_to_mission(
     problems: list[Problem] = []
     if not isinstance(plan, dict):
         raise PlanFormatError([Problem("(file)", "a .plan file is a JSON object")])
+    shape = plan_shape_problems(plan)  # every container the importer walks, checked first
+    if shape:
+        raise PlanFormatError(shape)
     if plan.get("fileType") != "Plan":
         problems.append(Problem("fileType", 'must be "Plan" (a QGroundControl plan file)'))
     plan_mission = plan.get("mission")

@@ -128,13 +128,14 @@ def farthest_horizontal(p: Piece, centre_ne: Sequence[float]) -> tuple[float, np
         coeffs = [b2 + 1j * a2, (b1 + 1j * a1) / 2, 0.0, (b1 - 1j * a1) / 2, b2 - 1j * a2]
         scale = max(abs(c) for c in coeffs)
         crit: list[float] = []
-        if scale > 0.0:
+        if scale > 0.0 and math.isfinite(scale):
             # near-zero leading terms (a horizontal circle) are dropped: a lower degree
             while abs(coeffs[0]) <= 1e-12 * scale:
                 coeffs = coeffs[1:]
             if len(coeffs) > 1:
-                roots = np.roots(np.array(coeffs) / scale)
-                crit = [float(np.angle(z)) for z in roots if np.isfinite(z)]
+                scaled = np.array(coeffs) / scale
+                if np.all(np.isfinite(scaled)):
+                    crit = [float(np.angle(z)) for z in np.roots(scaled) if np.isfinite(z)]
         pts = [p.at(b) for b in _arc_candidates(p, crit)]
     dists = [float(np.hypot(*(q[:2] - c0))) for q in pts]
     i = int(np.argmax(dists))

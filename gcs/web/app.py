@@ -16,11 +16,14 @@ from contextlib import asynccontextmanager
 from typing import Any
 
 from fastapi import FastAPI
+from fastapi.exceptions import RequestValidationError
 from fastapi.staticfiles import StaticFiles
 from starlette.middleware.trustedhost import TrustedHostMiddleware
 from starlette.types import ASGIApp, Message, Receive, Scope, Send
 
+from gcs.web.body_limit import BodyLimit
 from gcs.web.flight import FlightService
+from gcs.web.problems import located_422
 from gcs.web.routers import field, health, missions, pages, telemetry, vehicle
 from gcs.web.routers.pages import STATIC_DIR
 from gcs.web.settings import WebSettings
@@ -110,8 +113,10 @@ def create_app(
                    telemetry.router, pages.router):
         app.include_router(router)
     app.mount("/static", StaticFiles(directory=STATIC_DIR), name="static")
+    app.add_middleware(BodyLimit, settings=settings)
     app.add_middleware(SecurityHeaders)
     app.add_middleware(TrustedHostMiddleware, allowed_hosts=settings.effective_allowed_hosts())
+    app.add_exception_handler(RequestValidationError, located_422)
     _document_mission_schema(app)
     return app
 

@@ -29,13 +29,19 @@ class QuiverGrid:
     down_m: float
 
 
-def grid_axis(lo_m: float, hi_m: float, spacing_m: float) -> np.ndarray:
-    """Grid coordinates from lo to hi [m], aligned to multiples of spacing (stable on pan)."""
+def axis_count(lo_m: float, hi_m: float, spacing_m: float) -> int:
+    """How many grid coordinates grid_axis gives (computed before any array is built)."""
     if hi_m < lo_m:
         lo_m, hi_m = hi_m, lo_m
     start = np.ceil(lo_m / spacing_m) * spacing_m
-    count = int(np.floor((hi_m - start) / spacing_m + 1e-9)) + 1
-    return start + spacing_m * np.arange(max(count, 0))
+    return max(int(np.floor((hi_m - start) / spacing_m + 1e-9)) + 1, 0)
+
+
+def grid_axis(lo_m: float, hi_m: float, spacing_m: float) -> np.ndarray:
+    """Grid coordinates from lo to hi [m], aligned to multiples of spacing (stable on pan)."""
+    count = axis_count(lo_m, hi_m, spacing_m)
+    start = np.ceil(min(lo_m, hi_m) / spacing_m) * spacing_m
+    return start + spacing_m * np.arange(count)
 
 
 def quiver(
@@ -49,14 +55,16 @@ def quiver(
 ) -> QuiverGrid:
     """Evaluate the field on the grid (see the module docstring). Raises GridTooLarge or
     IndexError (segment out of range) with a message saying the limit."""
-    north = grid_axis(*north_range_m, spacing_m)
-    east = grid_axis(*east_range_m, spacing_m)
-    n_points = north.size * east.size
+    n_north = axis_count(*north_range_m, spacing_m)
+    n_east = axis_count(*east_range_m, spacing_m)
+    n_points = n_north * n_east
     if n_points > max_points:
         raise GridTooLarge(
-            f"{north.size} x {east.size} = {n_points} points; at most {max_points}: "
+            f"{n_north} x {n_east} = {n_points} points; at most {max_points}: "
             "use a larger spacing_m or a smaller window"
         )
+    north = grid_axis(*north_range_m, spacing_m)
+    east = grid_axis(*east_range_m, spacing_m)
     if segment is not None and not 0 <= segment < len(path):
         raise IndexError(f"segment {segment} does not exist (the path has {len(path)})")
     if down_m is None:

@@ -103,6 +103,7 @@ class FlightService:
         self._connect_task: asyncio.Task | None = None
         self._seq = 0
         self.flights = 0
+        self._preparing = False
 
     # -- lifetime ----------------------------------------------------------------------------
     @property
@@ -314,18 +315,32 @@ class FlightService:
         """Return to launch (ends a running mission)."""
         return await self._abort("rtl", "rtl", "return_to_launch")
 
+    def busy_refusal(self, command: str) -> CommandRefused | None:
+        """The refusal for a start while a mission is running or being prepared (else None)."""
+        if self.mission_active or self._preparing:
+            return CommandRefused(command, "a mission is already running: hold or land first")
+        return None
+
     async def start_mission(self, mission: Mission, name: str,
-                            document: dict[str, Any] | None = None) -> str:
-        """Fly `mission` (preflight, arm, take off, follow the path, finish) in the background."""
+                            document: dict[str, Any] | None = None,
+                            budget_s: float = 5.0) -> str:
+        """Fly `mission` (preflight, arm, take off, follow the path, finish) in the background;
+        the preflight runs in a worker thread and must finish within budget_s [s]."""
+        busy = self.busy_refusal("start")
+        if busy is not None:
+            raise busy
         vehicle = self._require_vehicle("start")
-        if self.mission_active:
-            raise CommandRefused("start", "a mission is already running: hold or land first")
         config = replace(self.runner_config, rate_hz=self.loop_rate_hz)
         runner = MissionRunner(vehicle, mission, config)
-        try:
-            runner.prepare()
+        self._preparing = True  # a second start meanwhile is refused, not prepared twice
+        try:  # preflight (path compile, fence) off the event loop, within the budget
+            await asyncio.wait_for(asyncio.to_thread(runner.prepare), budget_s)
         except PreflightError as e:
             raise CommandRefused("start", str(e)) from None
+        except TimeoutError:
+            raise CommandRefused("start", f"preflight took over {budget_s:g} s", 503) from None
+        finally:
+            self._preparing = False
         self.runner = runner
         self.flown_mission_name = name
         self.flown_mission = document

@@ -11,7 +11,9 @@ import re
 from collections.abc import Iterable
 from typing import Any
 
-from fastapi import HTTPException
+from fastapi import HTTPException, Request
+from fastapi.exceptions import RequestValidationError
+from fastapi.responses import JSONResponse
 
 _TOKEN_RE = re.compile(r"([^.\[\]]+)|\[(\d+)\]")
 
@@ -41,3 +43,16 @@ def unprocessable(
     return HTTPException(
         status_code=422, detail=[problem_detail(loc, msg, kind, root) for loc, msg in problems]
     )
+
+
+def located_422(request: Request, exc: Exception) -> JSONResponse:
+    """FastAPI's request validation errors as located 422s that always render: the offending
+    input is not echoed (NaN or a 10 MB string made the default handler fail or balloon)."""
+    assert isinstance(exc, RequestValidationError)
+    detail = []
+    for err in exc.errors():
+        loc = [x if isinstance(x, int) else str(x) for x in err.get("loc", ())]
+        location = ".".join(str(x) for x in loc[1:]) or str(loc[0] if loc else "")
+        detail.append({"loc": loc, "location": location, "msg": str(err.get("msg", ""))[:500],
+                       "type": str(err.get("type", ""))})
+    return JSONResponse(status_code=422, content={"detail": detail})

@@ -2,9 +2,16 @@
 
 from __future__ import annotations
 
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
+
+from gcs.mission.input_limits import MAX_COORDINATE_M
+
+# Strict JSON numbers: no "1.0" or true coerced, no NaN/Infinity, bounded.
+Metres = Annotated[float, Field(strict=True, allow_inf_nan=False, ge=-MAX_COORDINATE_M,
+                                le=MAX_COORDINATE_M)]
+MissionId = Annotated[str, Field(strict=True, min_length=1, max_length=64)]
 
 
 class Health(BaseModel):
@@ -68,13 +75,14 @@ class FieldPreviewRequest(BaseModel):
     model_config = ConfigDict(extra="forbid")
 
     mission: dict[str, Any]
-    north_min_m: float
-    north_max_m: float
-    east_min_m: float
-    east_max_m: float
-    spacing_m: float = Field(gt=0.0)
-    down_m: float | None = None
-    segment: int | None = Field(None, ge=0)
+    north_min_m: Metres
+    north_max_m: Metres
+    east_min_m: Metres
+    east_max_m: Metres
+    spacing_m: Annotated[float, Field(strict=True, allow_inf_nan=False, ge=0.01,
+                                      le=MAX_COORDINATE_M)]
+    down_m: Metres | None = None
+    segment: int | None = Field(None, strict=True, ge=0, le=10_000)
 
 
 class FieldPreview(BaseModel):
@@ -102,7 +110,7 @@ class TakeoffRequest(BaseModel):
 
     model_config = ConfigDict(extra="forbid")
 
-    altitude_m: float = Field(1.5, gt=0.0, le=120.0)
+    altitude_m: float = Field(1.5, strict=True, allow_inf_nan=False, gt=0.0, le=120.0)
 
 
 class StartMissionRequest(BaseModel):
@@ -110,7 +118,7 @@ class StartMissionRequest(BaseModel):
 
     model_config = ConfigDict(extra="forbid")
 
-    mission_id: str | None = None
+    mission_id: MissionId | None = None
     mission: dict[str, Any] | None = None
 
 
@@ -119,4 +127,4 @@ class SpeedRequest(BaseModel):
 
     model_config = ConfigDict(extra="forbid")
 
-    speed_m_s: float = Field(ge=-5.0, le=5.0)
+    speed_m_s: float = Field(strict=True, allow_inf_nan=False, ge=-5.0, le=5.0)

@@ -26,7 +26,9 @@ class WebSettings(BaseModel):
     defence); empty means the loopback names when bound to loopback, else any.
     connect_url: MAVLink URL of a vehicle to fly (MAVSDK syntax). sim: start the MAVLink
     simulator as a child process and connect to it. telemetry_hz: default WebSocket
-    telemetry rate [Hz]. loop_rate_hz: the offboard loop rate [Hz].
+    telemetry rate [Hz]. loop_rate_hz: the offboard loop rate [Hz]. max_body_bytes: largest
+    request body read [bytes] (413 beyond, see gcs.web.body_limit). validate_budget_s: time a
+    mission's validation and preflight may take off the event loop before a 503 [s].
     """
 
     model_config = ConfigDict(frozen=True, extra="forbid")
@@ -43,6 +45,8 @@ class WebSettings(BaseModel):
     telemetry_hz: float = Field(10.0, gt=0.0, le=50.0)
     loop_rate_hz: float = Field(50.0, gt=0.0, le=250.0)
     field_max_points: int = Field(4096, ge=4, le=65536)
+    max_body_bytes: int = Field(512 * 1024, ge=1024, le=64 * 1024 * 1024)
+    validate_budget_s: float = Field(2.0, gt=0.0, le=60.0)
 
     @field_validator("allowed_origins")
     @classmethod

@@ -4,15 +4,23 @@ A mission id is a short slug (`[a-z0-9][a-z0-9_-]{0,63}`) and names the file `<i
 ids are checked before any path is built, so a request cannot reach outside the directory.
 Writes go through `common.atomic_write` (temporary file in the same directory, fsync, rename
 over the old file, fsync of the directory), so a crash leaves either the old or the new
-mission, never half of one. The store does not validate missions: callers validate through
-`gcs.mission` first and hand the canonical dict over.
+mission, never half of one. New missions go through `create`: the complete file is written to
+a temporary file and hard-linked to a free `<id>.json` (link fails if the name exists, so two
+concurrent creates can never take one id: an exclusive create of a whole file); ids derived
+from names stay within 64 characters (base of at most 48, then `-2`, `-3`, ...). Temporary
+files a killed process left behind (`.*.tmp`) are removed when the store opens. The store
+does not validate missions: callers validate through `gcs.mission` first and hand the
+canonical dict over.
 """
 
 from __future__ import annotations
 
 import contextlib
 import json
+import os
 import re
+import tempfile
+import threading
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -55,11 +63,32 @@ def slug_from_name(name: str) -> str:
     return slug or "mission"
 
 
+BASE_ID_CHARS = 48
+MAX_ID_SUFFIX = 99_999
+
+
+class StoreFull(RuntimeError):
+    """No free id is left for this name (MAX_ID_SUFFIX missions share it)."""
+
+
 class MissionStore:
     """CRUD over `<directory>/<id>.json`; the directory is created on first use."""
 
     def __init__(self, directory: Path) -> None:
         self.directory = Path(directory)
+        self._lock = threading.Lock()
+        self.stale_removed = self.remove_stale_temp_files()
+
+    def remove_stale_temp_files(self) -> int:
+        """Delete `.*.tmp` files left by a writer that was killed; how many were removed."""
+        if not self.directory.is_dir():
+            return 0
+        n = 0
+        for tmp in self.directory.glob(".*.tmp"):
+            with contextlib.suppress(OSError):
+                tmp.unlink()
+                n += 1
+        return n
 
     def _path(self, mission_id: str) -> Path:
         return self.directory / f"{check_mission_id(mission_id)}.json"
@@ -111,10 +140,45 @@ class MissionStore:
         fsync_directory(self.directory)
 
     def unused_id(self, base: str) -> str:
-        """`base` if free, else `base-2`, `base-3`, ... (base is slugified first)."""
-        base = slug_from_name(base)[:60]
-        candidate, n = base, 2
-        while self.exists(candidate):
-            candidate, n = f"{base}-{n}", n + 1
-        return candidate
+        """`base` if free, else the next `base-N` after the highest taken (base slugified and
+        cut to BASE_ID_CHARS). Only a hint: `create` is what reserves an id."""
+        base = slug_from_name(base)[:BASE_ID_CHARS].rstrip("-_") or "mission"
+        if not self.exists(base):
+            return base
+        taken = re.compile(rf"^{re.escape(base)}-(\d{{1,5}})$")
+        highest = 1
+        if self.directory.is_dir():
+            for path in self.directory.glob(f"{base}-*.json"):
+                m = taken.match(path.stem)
+                if m:
+                    highest = max(highest, int(m.group(1)))
+        if highest >= MAX_ID_SUFFIX:
+            raise StoreFull(f"{MAX_ID_SUFFIX} missions are already named {base!r}")
+        return f"{base}-{highest + 1}"
+
+    def create(self, base: str, data: dict[str, Any]) -> StoredMission:
+        """Store `data` under a new id derived from `base`; never overwrites, never shares an
+        id with a concurrent create (temp file + fsync, then an exclusive hard link)."""
+        self.directory.mkdir(parents=True, exist_ok=True)
+        text = json.dumps(data, indent=2, allow_nan=False) + "\n"
+        fd, tmp = tempfile.mkstemp(prefix=".create.", suffix=".tmp", dir=self.directory)
+        try:
+            with os.fdopen(fd, "w", encoding="utf-8") as f:
+                f.write(text)
+                f.flush()
+                os.fsync(f.fileno())
+            for _ in range(1000):
+                with self._lock:
+                    mission_id = self.unused_id(base)
+                    try:
+                        os.link(tmp, self._path(mission_id))
+                    except FileExistsError:
+                        continue  # another process took it between the scan and the link
+                fsync_directory(self.directory)
+                path = self._path(mission_id)
+                return StoredMission(mission_id, data, path.stat().st_mtime)
+            raise StoreFull(f"no free id for {base!r} after 1000 tries")
+        finally:
+            with contextlib.suppress(OSError):
+                os.unlink(tmp)
 

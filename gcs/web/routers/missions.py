@@ -13,9 +13,15 @@ from gcs.mission.plan_import import import_plan
 from gcs.mission.validation import MissionError
 from gcs.web.deps import StoreDep, TokenRequired
 from gcs.web.missions import mission_name, segment_count, validate_mission_dict
-from gcs.web.problems import unprocessable
+from gcs.web.problems import problem_detail, unprocessable
 from gcs.web.schemas import ImportResult, MissionSummary, StoredMissionOut, ValidationReport
-from gcs.web.store import InvalidMissionId, MissionNotFound, StoredMission, check_mission_id
+from gcs.web.store import (
+    InvalidMissionId,
+    MissionNotFound,
+    StoredMission,
+    StoreFull,
+    check_mission_id,
+)
 
 router = APIRouter(prefix="/api/missions", tags=["missions"], dependencies=[TokenRequired])
 
@@ -42,8 +48,19 @@ def _get(store: StoreDep, mission_id: str) -> StoredMission:
         return store.get(_checked_id(mission_id))
     except MissionNotFound:
         raise HTTPException(status.HTTP_404_NOT_FOUND, f"no mission {mission_id!r}") from None
-    except ValueError as e:
-        raise HTTPException(status.HTTP_500_INTERNAL_SERVER_ERROR, f"stored file: {e}") from None
+    except ValueError as e:  # a corrupt file on disk: the request is fine, the store is not
+        raise HTTPException(
+            status.HTTP_409_CONFLICT,
+            detail=[problem_detail("mission_id", f"stored file is unreadable: {e}", "store",
+                                   root="path")],
+        ) from None
+
+
+def _create(store: StoreDep, base: str, canonical: dict[str, Any]) -> StoredMission:
+    try:
+        return store.create(base, canonical)
+    except StoreFull as e:
+        raise HTTPException(status.HTTP_409_CONFLICT, str(e)) from None
 
 
 @router.get("", response_model=list[MissionSummary], summary="List stored missions")
@@ -80,8 +97,7 @@ def validate(body: MissionBody) -> ValidationReport:
 )
 def create_mission(store: StoreDep, body: MissionBody) -> StoredMissionOut:
     _, canonical = validate_mission_dict(body)
-    mission_id = store.unused_id(mission_name(canonical) or "mission")
-    return _out(store.put(mission_id, canonical))
+    return _out(_create(store, mission_name(canonical) or "mission", canonical))
 
 
 @router.get("/{mission_id}", response_model=StoredMissionOut, summary="Read a stored mission")
@@ -152,8 +168,7 @@ def import_mission(
         _, canonical = validate_mission_dict(data)
     saved_id = None
     if save:
-        saved_id = store.unused_id(mission_name(canonical) or "imported")
-        store.put(saved_id, canonical)
+        saved_id = _create(store, mission_name(canonical) or "imported", canonical).mission_id
     return ImportResult(mission=canonical, format=format, origin=origin, notes=notes, id=saved_id)
 
 

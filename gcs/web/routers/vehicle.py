@@ -3,15 +3,17 @@ land, RTL. Refusals are 409 with `{"command", "reason"}`; no vehicle is 503."""
 
 from __future__ import annotations
 
+import asyncio
 from collections.abc import Awaitable
 from typing import Any
 
 from fastapi import APIRouter, HTTPException, status
 
-from gcs.web.deps import FlightDep, StoreDep, TelemetryAccess, TokenRequired
+from gcs.mission.input_limits import input_limit_problems
+from gcs.web.deps import FlightDep, SettingsDep, StoreDep, TelemetryAccess, TokenRequired
 from gcs.web.flight import CommandRefused
 from gcs.web.missions import mission_name, validate_mission_dict
-from gcs.web.problems import unprocessable
+from gcs.web.problems import problem_detail, unprocessable
 from gcs.web.schemas import CommandResult, SpeedRequest, StartMissionRequest, TakeoffRequest
 from gcs.web.store import InvalidMissionId, MissionNotFound
 
@@ -67,25 +69,43 @@ async def takeoff(flight: FlightDep, body: TakeoffRequest) -> CommandResult:
              dependencies=[TokenRequired],
              summary="Fly a stored or inline mission (arms and takes off if needed)")
 async def start_mission(
-    flight: FlightDep, store: StoreDep, body: StartMissionRequest
+    flight: FlightDep, store: StoreDep, settings: SettingsDep, body: StartMissionRequest
 ) -> CommandResult:
     if (body.mission_id is None) == (body.mission is None):
         raise unprocessable([("mission_id", "give either mission_id or mission")])
+    if body.mission is not None:
+        # The hard limits first (one cheap pass, no geometry), then "already running".
+        over = input_limit_problems(body.mission)
+        if over:
+            raise unprocessable([(f"mission.{p.location}", p.message) for p in over])
+    busy = flight.busy_refusal("start")
+    if busy is not None:
+        raise _refused(busy)
     if body.mission_id is not None:
         try:
-            data = store.get(body.mission_id).data
+            data = await asyncio.to_thread(store.get, body.mission_id)
         except InvalidMissionId as e:
             raise unprocessable([("mission_id", str(e))]) from None
         except MissionNotFound:
             raise HTTPException(
                 status.HTTP_404_NOT_FOUND, f"no mission {body.mission_id!r}"
             ) from None
+        except ValueError as e:
+            raise HTTPException(status.HTTP_409_CONFLICT, detail=[problem_detail(
+                "mission_id", f"stored file is unreadable: {e}", "store")]) from None
+        data = data.data
         label = body.mission_id
     else:
         data = body.mission
         label = mission_name(data or {}) or "inline mission"
-    mission, canonical = validate_mission_dict(data)
-    return await _run("start", flight.start_mission(mission, label, canonical))
+    try:  # validation off the event loop, within a time budget
+        mission, canonical = await asyncio.wait_for(
+            asyncio.to_thread(validate_mission_dict, data), settings.validate_budget_s)
+    except TimeoutError:
+        raise _refused(CommandRefused(
+            "start", f"validation took over {settings.validate_budget_s:g} s", 503)) from None
+    return await _run("start", flight.start_mission(
+        mission, label, canonical, budget_s=settings.validate_budget_s))
 
 
 @router.get(
