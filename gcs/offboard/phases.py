@@ -13,6 +13,8 @@ from dataclasses import replace
 
 from contract.modes import FlightMode, LandedState
 from contract.setpoints import PositionSetpoint
+from contract.telemetry import VehicleSnapshot
+from gcs.offboard.confirm import CONFIRM_TIMEOUT_S, vehicle_says
 from gcs.offboard.flight_context import FlightContext
 from gcs.offboard.guidance.guidance_loop import Action, ControlKind, Decision
 from gcs.offboard.outcome import FlightEnd, FlightOutcome
@@ -28,21 +30,33 @@ async def arm_and_take_off(ctx: FlightContext, target_alt_m: float) -> FlightEnd
     and fail; an operator abort meanwhile is carried out (``abort_before_guidance``)."""
     cfg = ctx.config
     ctx.set_phase(RunnerPhase.ARMING, "arming")
+    clock = ctx.vehicle.clock
+    t_arm = clock.now()
     await ctx.vehicle.arm()
     ctx.set_phase(RunnerPhase.TAKEOFF, f"taking off to {target_alt_m:.2f} m")
     await ctx.vehicle.takeoff(target_alt_m)
-    up = await ctx.wait_for(
-        lambda s: (
+
+    def there(s: VehicleSnapshot) -> bool:
+        return (
             s.pos_ned_m is not None
             and abs(-s.pos_ned_m[2] - target_alt_m) <= cfg.takeoff_tolerance_m
             and s.vel_ned_m_s is not None
             and abs(s.vel_ned_m_s[2]) < 0.3
             and s.landed_state != LandedState.ON_GROUND
-        ),
+        )
+
+    # Believe telemetry, not the ACK: a vehicle that is not armed CONFIRM_TIMEOUT_S after
+    # the arm (refused late, or undone) ends the wait at once with the vehicle's reason.
+    up = await ctx.wait_for(
+        lambda s: there(s) or (not s.armed and clock.now() - t_arm > CONFIRM_TIMEOUT_S),
         cfg.takeoff_timeout_s,
     )
-    if up is not None:
+    if up is not None and there(up):
         return None
+    if up is not None:
+        raise VehicleError("arm", "accepted, but telemetry shows the vehicle disarmed "
+                                  f"{clock.now() - t_arm:.1f} s later"
+                                  + vehicle_says(ctx.vehicle, t_arm))
     if ctx.abort is not None:
         return await abort_before_guidance(ctx)
     s = ctx.vehicle.snapshot()

@@ -201,7 +201,8 @@ class MissionRunner:
         try:
             ctx.set_phase(RunnerPhase.PREFLIGHT, "checking mission and vehicle")
             try:
-                self.prepare()
+                if self._ctx.loop is None:  # FlightService prepares it off the event loop
+                    self.prepare()
                 await self.vehicle.connect(self.config.connect_timeout_s)
                 assert self.path is not None and self.limits is not None
                 snap = await check_vehicle(ctx, self.path, self.limits)

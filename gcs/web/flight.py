@@ -23,8 +23,10 @@ from collections.abc import Callable
 from dataclasses import replace
 from typing import Any
 
+from contract.modes import FlightMode
 from contract.telemetry import LINK_LOST_AFTER_S, VehicleSnapshot
 from gcs.mission.model import Mission
+from gcs.offboard.confirm import ARM_HOLD_S, Shows, armed, confirm, in_mode, taking_off
 from gcs.offboard.mavsdk_vehicle import MavsdkVehicle
 from gcs.offboard.outcome import FlightOutcome
 from gcs.offboard.runner import (
@@ -42,6 +44,7 @@ log = logging.getLogger(__name__)
 STATUS_TEXTS_SENT = 8
 DIGITS = 4  # telemetry numbers are rounded to 0.1 mm / 0.1 mm/s / 0.1 mrad
 RETRY_CONNECT_S = 2.0
+START_CONFIRM_S = 30.0  # preflight health wait + arm confirmation
 ACTIVE_PHASES = {p for p in RunnerPhase if p not in (RunnerPhase.IDLE, RunnerPhase.DONE)}
 
 
@@ -278,21 +281,28 @@ class FlightService:
         }
 
     # -- commands ----------------------------------------------------------------------------
-    async def _vehicle_command(self, command: str, call: Callable[[Vehicle], Any]) -> str:
+    async def _vehicle_command(self, command: str, call: Callable[[Vehicle], Any],
+                               shows: Shows, what: str, hold_s: float = 0.0) -> str:
+        """Send the command, then wait until telemetry shows ``what`` (gcs.offboard.confirm);
+        a refusal or an undone command is a 409 with the vehicle's reason."""
         vehicle = self._require_vehicle(command)
+        since = vehicle.clock.now()
         try:
             await call(vehicle)
+            await confirm(vehicle, command, shows, since, what, hold_s=hold_s)
         except VehicleError as e:
             raise CommandRefused(command, e.reason) from None
-        return "accepted"
+        return f"done: {what}"
 
     async def arm(self) -> str:
-        """Arm the motors."""
-        return await self._vehicle_command("arm", lambda v: v.arm())
+        """Arm the motors (done when telemetry shows armed for ARM_HOLD_S)."""
+        return await self._vehicle_command("arm", lambda v: v.arm(), armed, "armed",
+                                           ARM_HOLD_S)
 
     async def takeoff(self, altitude_m: float) -> str:
-        """Take off to altitude_m [m above home]."""
-        return await self._vehicle_command("takeoff", lambda v: v.takeoff(altitude_m))
+        """Take off to altitude_m [m above home] (done when telemetry shows it taking off)."""
+        return await self._vehicle_command("takeoff", lambda v: v.takeoff(altitude_m),
+                                           taking_off, "taking off")
 
     async def _abort(self, command: str, runner_call: str, vehicle_call: str) -> str:
         if self.mission_active and self.runner is not None:
@@ -301,7 +311,9 @@ class FlightService:
             except LinkLostError as e:
                 raise CommandRefused(command, str(e)) from None
             return "mission aborted"
-        return await self._vehicle_command(command, lambda v: getattr(v, vehicle_call)())
+        mode = {"hold": FlightMode.HOLD, "land": FlightMode.LAND, "rtl": FlightMode.RTL}[command]
+        return await self._vehicle_command(command, lambda v: getattr(v, vehicle_call)(),
+                                           in_mode(mode), f"mode {mode.label}")
 
     async def hold(self) -> str:
         """Hold position (ends a running mission with Hold)."""
@@ -347,7 +359,23 @@ class FlightService:
         self.last_summary = None
         self.flights += 1
         self.runner_task = asyncio.create_task(self._run(runner), name="mission-runner")
+        await self._armed_and_away(runner)
         return f"flying {name!r} ({len(mission.segments)} segments)"
+
+    async def _armed_and_away(self, runner: MissionRunner) -> None:
+        """Answer a start only once the runner is past arming (telemetry showed the vehicle
+        armed and taking off: gcs.offboard.phases) or has ended; an end before that is the
+        vehicle's refusal, a 409 with its reason. Waits at most START_CONFIRM_S."""
+        clock = runner.vehicle.clock
+        deadline = clock.now() + START_CONFIRM_S
+        early = {RunnerPhase.IDLE, RunnerPhase.PREFLIGHT, RunnerPhase.ARMING}
+        while (self.runner_task is not None and not self.runner_task.done()
+               and runner.status.phase in early and clock.now() < deadline):
+            await clock.sleep(0.05)
+        if self.runner_task is not None and self.runner_task.done():
+            summary = self.last_summary or {}
+            if summary.get("outcome") != FlightOutcome.COMPLETED:
+                raise CommandRefused("start", str(summary.get("reason") or "flight ended"))
 
     async def _run(self, runner: MissionRunner) -> None:
         try:
