@@ -63,6 +63,7 @@ from gcs.offboard.snapshot_parts import snapshot_from_parts
 from gcs.offboard.vehicle import Clock, VehicleConnectError, VehicleError
 
 log = logging.getLogger(__name__)
+RESUBSCRIBE_S = 0.5
 
 AUTOPILOT_COMPONENT_ID = 1  # MAV_COMP_ID_AUTOPILOT1
 
@@ -259,16 +260,21 @@ class MavsdkVehicle:
     async def _pump(
         self, name: str, gen: Callable[[], AsyncIterator[Any]], handler: Callable[[Any], None]
     ) -> None:
-        try:
-            async for item in gen():
-                try:
-                    handler(item)
-                except Exception:  # a bad sample must not end the subscription
-                    log.exception("telemetry %s: could not handle %r", name, item)
-        except asyncio.CancelledError:
-            raise
-        except Exception:
-            log.exception("telemetry subscription %s ended", name)
+        # A subscription that ends or fails is opened again (after RESUBSCRIBE_S): telemetry
+        # must come back by itself once the autopilot is heard again.
+        while True:
+            try:
+                async for item in gen():
+                    try:
+                        handler(item)
+                    except Exception:  # a bad sample must not end the subscription
+                        log.exception("telemetry %s: could not handle %r", name, item)
+                log.warning("telemetry subscription %s ended; subscribing again", name)
+            except asyncio.CancelledError:
+                raise
+            except Exception:
+                log.exception("telemetry subscription %s failed; subscribing again", name)
+            await asyncio.sleep(RESUBSCRIBE_S)
 
     async def close(self) -> None:
         """Cancel the subscriptions and destroy the MAVSDK instance (idempotent)."""

@@ -10,6 +10,8 @@ Only the autopilot's own HEARTBEAT counts (``VehicleSnapshot.heartbeat_t_s``; a 
 RADIO_STATUS does not). While it is lost, commands are refused at once (the vehicle and the
 runner say why), never queued. After a link loss the runner's status (guidance ``link``,
 ``resumable``) says when the mission can go on: POST /api/vehicle/mission/resume-after-link-loss.
+With no mission flying, a link lost for RECONNECT_AFTER_S is reopened by itself until the
+autopilot's heartbeats are seen again (``reconnects`` counts it).
 """
 
 from __future__ import annotations
@@ -44,6 +46,8 @@ log = logging.getLogger(__name__)
 STATUS_TEXTS_SENT = 8
 DIGITS = 4  # telemetry numbers are rounded to 0.1 mm / 0.1 mm/s / 0.1 mrad
 RETRY_CONNECT_S = 2.0
+LINK_CHECK_S = 1.0
+RECONNECT_AFTER_S = 6.0  # heartbeat missing this long with no mission: reopen the link
 START_CONFIRM_S = 30.0  # preflight health wait + arm confirmation
 ACTIVE_PHASES = {p for p in RunnerPhase if p not in (RunnerPhase.IDLE, RunnerPhase.DONE)}
 
@@ -107,6 +111,7 @@ class FlightService:
         self._seq = 0
         self.flights = 0
         self._preparing = False
+        self.reconnects = 0
 
     # -- lifetime ----------------------------------------------------------------------------
     @property
@@ -150,7 +155,33 @@ class FlightService:
             self.connected_once = True
             self.connect_error = None
             log.info("vehicle connected at %s", self.url)
+            await self._supervise_link()
             return
+
+    async def _supervise_link(self) -> None:
+        """Recover the link by itself: while no mission flies and the autopilot's heartbeat
+        has been missing for RECONNECT_AFTER_S, close the vehicle link and open it again
+        (fresh MAVSDK instance and subscriptions), every RECONNECT_AFTER_S until heartbeats
+        are seen again. (A flood of datagrams once left it "lost" until a restart.) During a
+        mission the runner owns link loss (hold, resume-after-link-loss)."""
+        assert self.vehicle is not None
+        while True:
+            await asyncio.sleep(LINK_CHECK_S)
+            if self.mission_active or self._preparing:
+                continue
+            state, age = self.link_state(self.vehicle.snapshot())
+            if state != "lost" or age is None or age < RECONNECT_AFTER_S:
+                continue
+            log.warning("no autopilot heartbeat for %.1f s: reopening the link to %s",
+                        age, self.url)
+            self.reconnects += 1
+            with contextlib.suppress(Exception):
+                await self.vehicle.close()
+            try:
+                await self.vehicle.connect(timeout_s=5.0)
+                self.connect_error = None
+            except VehicleError as e:
+                self.connect_error = e.reason
 
     async def stop(self) -> None:
         """Stop flying (vehicle left in Hold), close the link, stop the simulator."""
