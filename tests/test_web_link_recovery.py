@@ -62,10 +62,13 @@ async def test_a_stale_lost_link_is_reopened_and_shows_ok_again(monkeypatch):
         vehicle.stale()
         await asyncio.sleep(0.8)
         assert flight.telemetry()["link"]["state"] == "lost"
-        t0 = time.monotonic()
-        while flight.telemetry()["link"]["state"] != "ok" and time.monotonic() - t0 < 5.0:
+        states = []
+        for _ in range(100):  # up to 5 s
+            states.append(flight.telemetry()["link"]["state"])
+            if states[-1] == "ok":
+                break
             await asyncio.sleep(0.05)
-        assert flight.telemetry()["link"]["state"] == "ok"
+        assert states[-1] == "ok", states
         assert flight.reconnects >= 1 and vehicle.connects >= 2
     finally:
         await flight.stop()
