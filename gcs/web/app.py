@@ -15,6 +15,7 @@ from collections.abc import AsyncIterator, Callable
 from contextlib import asynccontextmanager
 from typing import Any
 
+from anyio import to_thread
 from fastapi import FastAPI
 from fastapi.exceptions import RequestValidationError
 from fastapi.staticfiles import StaticFiles
@@ -84,6 +85,9 @@ def create_app(
 
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
+        # Request handlers that validate user input run in worker threads; fewer of them
+        # compete less with the event loop (and the guidance loop on it) for the GIL.
+        to_thread.current_default_thread_limiter().total_tokens = settings.request_workers
         flight = flight_factory(settings)
         hub = TelemetryHub(flight.telemetry)
         app.state.telemetry_hub = hub

@@ -29,6 +29,7 @@ class WebSettings(BaseModel):
     telemetry rate [Hz]. loop_rate_hz: the offboard loop rate [Hz]. max_body_bytes: largest
     request body read [bytes] (413 beyond, see gcs.web.body_limit). validate_budget_s: time a
     mission's validation and preflight may take off the event loop before a 503 [s].
+    request_workers: worker threads for request handlers (validation of user input).
     """
 
     model_config = ConfigDict(frozen=True, extra="forbid")
@@ -47,6 +48,7 @@ class WebSettings(BaseModel):
     field_max_points: int = Field(4096, ge=4, le=65536)
     max_body_bytes: int = Field(512 * 1024, ge=1024, le=64 * 1024 * 1024)
     validate_budget_s: float = Field(2.0, gt=0.0, le=60.0)
+    request_workers: int = Field(2, ge=1, le=40)
 
     @field_validator("allowed_origins")
     @classmethod
