@@ -10,6 +10,8 @@ Only the autopilot's own HEARTBEAT counts (``VehicleSnapshot.heartbeat_t_s``; a 
 RADIO_STATUS does not). While it is lost, commands are refused at once (the vehicle and the
 runner say why), never queued. After a link loss the runner's status (guidance ``link``,
 ``resumable``) says when the mission can go on: POST /api/vehicle/mission/resume-after-link-loss.
+With no mission flying, a link lost for RECONNECT_AFTER_S is reopened by itself until the
+autopilot's heartbeats are seen again (``reconnects`` counts it).
 """
 
 from __future__ import annotations
@@ -23,8 +25,10 @@ from collections.abc import Callable
 from dataclasses import replace
 from typing import Any
 
+from contract.modes import FlightMode
 from contract.telemetry import LINK_LOST_AFTER_S, VehicleSnapshot
 from gcs.mission.model import Mission
+from gcs.offboard.confirm import ARM_HOLD_S, Shows, armed, confirm, in_mode, taking_off
 from gcs.offboard.mavsdk_vehicle import MavsdkVehicle
 from gcs.offboard.outcome import FlightOutcome
 from gcs.offboard.runner import (
@@ -42,6 +46,9 @@ log = logging.getLogger(__name__)
 STATUS_TEXTS_SENT = 8
 DIGITS = 4  # telemetry numbers are rounded to 0.1 mm / 0.1 mm/s / 0.1 mrad
 RETRY_CONNECT_S = 2.0
+LINK_CHECK_S = 1.0
+RECONNECT_AFTER_S = 6.0  # heartbeat missing this long with no mission: reopen the link
+START_CONFIRM_S = 30.0  # preflight health wait + arm confirmation
 ACTIVE_PHASES = {p for p in RunnerPhase if p not in (RunnerPhase.IDLE, RunnerPhase.DONE)}
 
 
@@ -103,6 +110,8 @@ class FlightService:
         self._connect_task: asyncio.Task | None = None
         self._seq = 0
         self.flights = 0
+        self._preparing = False
+        self.reconnects = 0
 
     # -- lifetime ----------------------------------------------------------------------------
     @property
@@ -146,7 +155,33 @@ class FlightService:
             self.connected_once = True
             self.connect_error = None
             log.info("vehicle connected at %s", self.url)
+            await self._supervise_link()
             return
+
+    async def _supervise_link(self) -> None:
+        """Recover the link by itself: while no mission flies and the autopilot's heartbeat
+        has been missing for RECONNECT_AFTER_S, close the vehicle link and open it again
+        (fresh MAVSDK instance and subscriptions), every RECONNECT_AFTER_S until heartbeats
+        are seen again. (A flood of datagrams once left it "lost" until a restart.) During a
+        mission the runner owns link loss (hold, resume-after-link-loss)."""
+        assert self.vehicle is not None
+        while True:
+            await asyncio.sleep(LINK_CHECK_S)
+            if self.mission_active or self._preparing:
+                continue
+            state, age = self.link_state(self.vehicle.snapshot())
+            if state != "lost" or age is None or age < RECONNECT_AFTER_S:
+                continue
+            log.warning("no autopilot heartbeat for %.1f s: reopening the link to %s",
+                        age, self.url)
+            self.reconnects += 1
+            with contextlib.suppress(Exception):
+                await self.vehicle.close()
+            try:
+                await self.vehicle.connect(timeout_s=5.0)
+                self.connect_error = None
+            except VehicleError as e:
+                self.connect_error = e.reason
 
     async def stop(self) -> None:
         """Stop flying (vehicle left in Hold), close the link, stop the simulator."""
@@ -277,21 +312,28 @@ class FlightService:
         }
 
     # -- commands ----------------------------------------------------------------------------
-    async def _vehicle_command(self, command: str, call: Callable[[Vehicle], Any]) -> str:
+    async def _vehicle_command(self, command: str, call: Callable[[Vehicle], Any],
+                               shows: Shows, what: str, hold_s: float = 0.0) -> str:
+        """Send the command, then wait until telemetry shows ``what`` (gcs.offboard.confirm);
+        a refusal or an undone command is a 409 with the vehicle's reason."""
         vehicle = self._require_vehicle(command)
+        since = vehicle.clock.now()
         try:
             await call(vehicle)
+            await confirm(vehicle, command, shows, since, what, hold_s=hold_s)
         except VehicleError as e:
             raise CommandRefused(command, e.reason) from None
-        return "accepted"
+        return f"done: {what}"
 
     async def arm(self) -> str:
-        """Arm the motors."""
-        return await self._vehicle_command("arm", lambda v: v.arm())
+        """Arm the motors (done when telemetry shows armed for ARM_HOLD_S)."""
+        return await self._vehicle_command("arm", lambda v: v.arm(), armed, "armed",
+                                           ARM_HOLD_S)
 
     async def takeoff(self, altitude_m: float) -> str:
-        """Take off to altitude_m [m above home]."""
-        return await self._vehicle_command("takeoff", lambda v: v.takeoff(altitude_m))
+        """Take off to altitude_m [m above home] (done when telemetry shows it taking off)."""
+        return await self._vehicle_command("takeoff", lambda v: v.takeoff(altitude_m),
+                                           taking_off, "taking off")
 
     async def _abort(self, command: str, runner_call: str, vehicle_call: str) -> str:
         if self.mission_active and self.runner is not None:
@@ -300,7 +342,9 @@ class FlightService:
             except LinkLostError as e:
                 raise CommandRefused(command, str(e)) from None
             return "mission aborted"
-        return await self._vehicle_command(command, lambda v: getattr(v, vehicle_call)())
+        mode = {"hold": FlightMode.HOLD, "land": FlightMode.LAND, "rtl": FlightMode.RTL}[command]
+        return await self._vehicle_command(command, lambda v: getattr(v, vehicle_call)(),
+                                           in_mode(mode), f"mode {mode.label}")
 
     async def hold(self) -> str:
         """Hold position (ends a running mission with Hold)."""
@@ -314,25 +358,55 @@ class FlightService:
         """Return to launch (ends a running mission)."""
         return await self._abort("rtl", "rtl", "return_to_launch")
 
+    def busy_refusal(self, command: str) -> CommandRefused | None:
+        """The refusal for a start while a mission is running or being prepared (else None)."""
+        if self.mission_active or self._preparing:
+            return CommandRefused(command, "a mission is already running: hold or land first")
+        return None
+
     async def start_mission(self, mission: Mission, name: str,
-                            document: dict[str, Any] | None = None) -> str:
-        """Fly `mission` (preflight, arm, take off, follow the path, finish) in the background."""
+                            document: dict[str, Any] | None = None,
+                            budget_s: float = 5.0) -> str:
+        """Fly `mission` (preflight, arm, take off, follow the path, finish) in the background;
+        the preflight runs in a worker thread and must finish within budget_s [s]."""
+        busy = self.busy_refusal("start")
+        if busy is not None:
+            raise busy
         vehicle = self._require_vehicle("start")
-        if self.mission_active:
-            raise CommandRefused("start", "a mission is already running: hold or land first")
         config = replace(self.runner_config, rate_hz=self.loop_rate_hz)
         runner = MissionRunner(vehicle, mission, config)
-        try:
-            runner.prepare()
+        self._preparing = True  # a second start meanwhile is refused, not prepared twice
+        try:  # preflight (path compile, fence) off the event loop, within the budget
+            await asyncio.wait_for(asyncio.to_thread(runner.prepare), budget_s)
         except PreflightError as e:
             raise CommandRefused("start", str(e)) from None
+        except TimeoutError:
+            raise CommandRefused("start", f"preflight took over {budget_s:g} s", 503) from None
+        finally:
+            self._preparing = False
         self.runner = runner
         self.flown_mission_name = name
         self.flown_mission = document
         self.last_summary = None
         self.flights += 1
         self.runner_task = asyncio.create_task(self._run(runner), name="mission-runner")
+        await self._armed_and_away(runner)
         return f"flying {name!r} ({len(mission.segments)} segments)"
+
+    async def _armed_and_away(self, runner: MissionRunner) -> None:
+        """Answer a start only once the runner is past arming (telemetry showed the vehicle
+        armed and taking off: gcs.offboard.phases) or has ended; an end before that is the
+        vehicle's refusal, a 409 with its reason. Waits at most START_CONFIRM_S."""
+        clock = runner.vehicle.clock
+        deadline = clock.now() + START_CONFIRM_S
+        early = {RunnerPhase.IDLE, RunnerPhase.PREFLIGHT, RunnerPhase.ARMING}
+        while (self.runner_task is not None and not self.runner_task.done()
+               and runner.status.phase in early and clock.now() < deadline):
+            await clock.sleep(0.05)
+        if self.runner_task is not None and self.runner_task.done():
+            summary = self.last_summary or {}
+            if summary.get("outcome") != FlightOutcome.COMPLETED:
+                raise CommandRefused("start", str(summary.get("reason") or "flight ended"))
 
     async def _run(self, runner: MissionRunner) -> None:
         try:
