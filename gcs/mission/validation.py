@@ -77,18 +77,16 @@ class ValidationLimits:
 
     max_speed_m_s: largest allowed eta_trav (also |speed| in the speed schedule) [m/s];
     max_convergence_speed_m_s: largest allowed eta_conv [m/s]; gap_tolerance_m: how far the
-    end of one segment may be from the start of the next [m]; geofence_step_m: spacing of the
-    points checked against the geofence along each segment [m].
+    end of one segment may be from the start of the next [m]. (The geofence check is closed
+    form per segment and needs no sampling step.)
     """
 
     max_speed_m_s: float = 3.0
     max_convergence_speed_m_s: float = 3.0
     gap_tolerance_m: float = 0.05
-    geofence_step_m: float = 0.25
 
     def __post_init__(self) -> None:
-        for name in ("max_speed_m_s", "max_convergence_speed_m_s", "gap_tolerance_m",
-                     "geofence_step_m"):
+        for name in ("max_speed_m_s", "max_convergence_speed_m_s", "gap_tolerance_m"):
             value = getattr(self, name)
             if not (math.isfinite(value) and value > 0.0):
                 raise ValueError(f"ValidationLimits.{name} must be a finite number > 0")
@@ -171,7 +169,7 @@ def geofence_problems(fence: Any, segments: Sequence[Any],
     """Every segment stays inside ``fence``, checked in closed form per segment
     (:mod:`gcs.mission.segment_bounds`: the farthest point from home, the lowest and highest
     point, the first point outside the polygon; cost independent of the segment's length).
-    ``None`` segments are skipped; ``limits.geofence_step_m`` is no longer used."""
+    ``None`` segments are skipped."""
     if fence is None:
         return []
     problems = []

@@ -92,7 +92,6 @@ def piece_violation(piece: Piece, limits: SafetyLimits) -> str | None:
 def check_path(
     path: CompiledPath,
     limits: SafetyLimits,
-    step_m: float = 0.25,
     transit_from_ned_m: np.ndarray | None = None,
 ) -> list[str]:
     """Problems that make ``path`` unflyable within ``limits`` (empty: fine).
@@ -100,10 +99,8 @@ def check_path(
     Every segment is checked in closed form against the fences and altitude band
     (:func:`piece_violation`; outside = problem, the guard margin is not required); speeds
     (eta_trav + eta_conv) are checked against ``max_speed_m_s``. With ``transit_from_ned_m``
-    the straight transit from there to the path start is checked too. ``step_m`` is kept for
-    callers and no longer used (the check was sampled every step_m metres before).
+    the straight transit from there to the path start is checked too.
     """
-    del step_m
     problems: list[str] = []
     if transit_from_ned_m is not None:
         a = np.asarray(transit_from_ned_m, dtype=float)
@@ -142,7 +139,7 @@ def prepare_mission(
     path = compile_path(mission)
     base = config.limits
     limits = base if base is not None else limits_from_mission(mission, config.default_limits)
-    problems = check_path(path, limits, config.fence_step_m)
+    problems = check_path(path, limits)
     if problems:
         raise PreflightError("mission refused: " + "; ".join(problems))
     return mission, path, limits
@@ -207,7 +204,7 @@ async def check_vehicle(
     # The transit from above the current position to the path start must stay inside too.
     start_alt = -float(path.start_point[2])
     here = np.array([snap.pos_ned_m[0], snap.pos_ned_m[1], -max(start_alt, 0.0)])
-    problems = check_path(path, limits, config.fence_step_m, transit_from_ned_m=here)
+    problems = check_path(path, limits, transit_from_ned_m=here)
     if problems:
         raise PreflightError("mission refused: " + "; ".join(problems))
     return snap

@@ -63,7 +63,6 @@ class RunnerConfig:
     wait_disarm: bool = True
     land_timeout_s: float = 120.0
     record_path: str | Path | None = None
-    fence_step_m: float = 0.25
     phase_lock_lead_s: float | None = 0.002
     phase_lock_gain: float = 0.2
     link_lost_after_s: float = DEFAULT_LINK_LOST_AFTER_S
