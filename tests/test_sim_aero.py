@@ -12,12 +12,12 @@ import math
 
 import numpy as np
 import pytest
+from test_sim_flight import airborne, sample
 
 from airframe.spec import GRAVITY_M_S2, VehicleSpec, load_vehicle_spec
 from contract.frames import tilt_of
 from sim_bridge.jsbsim_model import AXIAL_ZERO_THRUST_M_S, FT_TO_M, N_TO_LBF, JSBSimHexa
 from sim_bridge.world import StepWind, World
-from tests.test_sim_flight import airborne, sample
 
 VEHICLES = ["custom_hexa", "typhoon_h480"]
 # Gazebo's typhoon_h480 maps an armed zero command to 100 of 1500 rad/s (zero_position_armed);
