@@ -408,6 +408,7 @@ async def _fly_mission(
     )
     figures = {k: summary.get(k) for k in keys}
     figures["intervals_accepted"] = sum(r.accepted for r in results)
+    figures["intervals_requested"] = len(results)
     figures["events"] = [e for e in summary.get("events", []) if e.get("kind") != "guard"]
     return figures
 

@@ -240,6 +240,11 @@ class SimCore:
         return np.array(self._fdm.rotor_speed_rad_s)
 
     @property
+    def axial_thrust_factor(self) -> float:
+        """The axial-air-speed thrust factor the next physics step applies (JSBSimHexa)."""
+        return self._fdm.axial_thrust_factor
+
+    @property
     def sensors_healthy(self) -> dict[str, bool]:
         """Health per sensor (gyro, accel, mag, baro, gps) for SYS_STATUS."""
         return dict(self._sensors)

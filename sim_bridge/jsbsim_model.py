@@ -382,6 +382,13 @@ class JSBSimHexa:
         self.t_s = 0.0
 
     # -- stepping
+    @property
+    def axial_thrust_factor(self) -> float:
+        """Gazebo's thrust factor 1 - |w_air| / 25 m/s (w_air: the body-z air speed now, 0 at
+        worst) that the next step applies to every rotor's c_f w^2."""
+        axial = 1.0 - abs(self._w_aero_node.get_double_value()) * _AXIAL_PER_FPS
+        return 0.0 if axial < 0.0 else axial
+
     def step(self, thrust_cmd_n: list[float]) -> None:
         """Advance one physics step with per-rotor thrust commands [N] (clipped to limits)."""
         speeds = self.rotor_speed_rad_s
@@ -393,10 +400,7 @@ class JSBSimHexa:
         sqrt = math.sqrt
         yaw = 0.0
         speed_sum = 0.0
-        axial = 1.0 - abs(self._w_aero_node.get_double_value()) * _AXIAL_PER_FPS
-        if axial < 0.0:
-            axial = 0.0
-        ct_eff = ct * axial
+        ct_eff = ct * self.axial_thrust_factor
         for i, c in enumerate(thrust_cmd_n):
             w_cmd = sqrt(c / ct) if c > 0.0 else 0.0
             if w_cmd > w_max:

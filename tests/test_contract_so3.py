@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from contract.so3 import (
@@ -81,8 +81,12 @@ unit = (
 
 @settings(max_examples=300)
 @given(unit, unit)
+# 1.06e-6 rad from opposite: outside the 1e-9 rad the function refuses, so it must be exact
+@example(np.array([1.0, 0.0, 0.0]),
+         np.array([-1.0, 0.0, 1.0585502e-06]) / math.hypot(1.0, 1.0585502e-06))
 def test_shortest_rotation_maps_a_onto_b(a: np.ndarray, b: np.ndarray) -> None:
-    if float(np.dot(a, b)) < -1.0 + 1e-12:
+    # refused exactly where documented: opposite within 1e-9 rad (|a x b| < 1e-9, a.b < 0)
+    if float(np.dot(a, b)) < 0.0 and float(np.linalg.norm(np.cross(a, b))) < 1e-9:
         with pytest.raises(ValueError, match="opposite"):
             shortest_rotation(a, b)
         return

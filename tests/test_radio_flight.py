@@ -36,7 +36,11 @@ def test_example_mission_over_a_lossy_radio_completes_on_the_path_within_the_bud
         gap_s = emu.counters()["max_loop_gap_s"]
     starved = f" (the machine starved the radio emulator for up to {gap_s:.2f} s)"
     assert r["outcome"] == "completed", f"{r['outcome']}: {r['reason']}{starved}; {r['events']}"
-    assert r["intervals_accepted"] >= 15
+    # every planned stream rate is requested and acknowledged over the lossy radio (the plan
+    # less RADIO_STATUS, which the radio injects, and HEARTBEAT, whose 1 Hz PX4 refuses to
+    # change: 14 of the budget's 16 streams)
+    assert r["intervals_requested"] >= 14
+    assert r["intervals_accepted"] == r["intervals_requested"]
     assert r["truth_cross_track_rms_m"] < 0.20
     assert r["cross_track_rms_m"] < 0.20
     assert r["downlink_bytes_s"] <= SHARE * CAPACITY_B_S

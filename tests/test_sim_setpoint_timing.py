@@ -58,17 +58,20 @@ def twins(first: Setpoint, phase: int) -> tuple[SimCore, SimCore]:
     return a, b
 
 
-def lagged_thrusts(core: SimCore, before_n: np.ndarray, cmd_n: np.ndarray) -> np.ndarray:
-    """Rotor thrusts one physics step after `cmd_n` was commanded from `before_n` (the
-    first-order rotor-speed lag of sim_bridge.jsbsim_model, thrust = c_f w^2)."""
+def lagged_thrusts(
+    core: SimCore, speeds_before_rad_s: np.ndarray, axial: float, cmd_n: np.ndarray
+) -> np.ndarray:
+    """Rotor thrusts one physics step after `cmd_n` was commanded from rotor speeds
+    `speeds_before_rad_s` (the first-order rotor-speed lag of sim_bridge.jsbsim_model,
+    thrust = axial x c_f w^2 with Gazebo's axial factor of that step)."""
     spec = core.spec
     ct = spec.thrust_coeff_n_s2
     out = []
-    for t0, c in zip(before_n, cmd_n, strict=True):
-        w0, wc = math.sqrt(t0 / ct), math.sqrt(c / ct)
+    for w0, c in zip(speeds_before_rad_s, cmd_n, strict=True):
+        wc = math.sqrt(c / ct)
         tau = spec.tau_up_s if wc > w0 else spec.tau_down_s
         w = w0 + (wc - w0) * (1.0 - math.exp(-core.dt_s / tau))
-        out.append(ct * w * w)
+        out.append(axial * ct * w * w)
     return np.array(out)
 
 
@@ -80,13 +83,15 @@ def test_thrust_moment_step_reaches_the_rotors_at_the_next_physics_step(phase):
     core = hovering(ThrustMomentSetpoint(WEIGHT_N, (0.0, 0.0, 0.0)))
     to_phase(core, phase)
     before = core.rotor_thrusts_n
+    speeds_before, axial = core.rotor_speeds_rad_s, core.axial_thrust_factor
     moment_nm = (0.02, 0.0, 0.0)
     core.set_setpoint(ThrustMomentSetpoint(WEIGHT_N, moment_nm))
     want = np.array(core.mixer.mix_physical(WEIGHT_N, *moment_nm).thrusts_n)
     assert not np.allclose(want, core.rotor_commands_n, atol=1e-4)  # a real step
     core.step(1)
     assert np.allclose(core.rotor_commands_n, want, rtol=0.0, atol=1e-12)
-    assert np.allclose(core.rotor_thrusts_n, lagged_thrusts(core, before, want), rtol=1e-9)
+    lagged = lagged_thrusts(core, speeds_before, axial, want)
+    assert np.allclose(core.rotor_thrusts_n, lagged, rtol=1e-9)
     m0 = core.mixer.wrench(before)[1]
     m1 = core.mixer.wrench(core.rotor_thrusts_n)[1]
     assert m1 - m0 > 0.05 * moment_nm[0]  # already moving after one 2.5 ms step
