@@ -4,7 +4,7 @@ PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed-dev
 PYTHON ?= python3
 
-.PHONY: run test bench lint setup setup-dev system-deps clean
+.PHONY: run test fuzz bench lint setup setup-dev system-deps clean
 
 $(PY):
 	$(PYTHON) -m venv $(VENV)
@@ -35,6 +35,11 @@ lint: $(STAMP)
 test: setup-dev
 	$(VENV)/bin/ruff check .
 	$(VENV)/bin/pytest -q -rs
+
+# Fresh random examples, many of them, for the hostile-input tests (make test is derandomized).
+fuzz: setup-dev
+	HYPOTHESIS_PROFILE=fuzz FUZZ_EXAMPLES=2000 $(VENV)/bin/pytest -q tests/test_web_fuzz.py \
+		tests/test_mission_limits.py tests/test_web_hostile.py
 
 bench: $(STAMP)
 	$(PY) -m bench.run_all

@@ -11,11 +11,12 @@ from __future__ import annotations
 import copy
 import json
 import math
+import os
 from pathlib import Path
 
 import pytest
 from fastapi.testclient import TestClient
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 from test_web_api import _qgc_plan
 
@@ -116,12 +117,15 @@ def _listing(client: TestClient) -> list:
     return client.get("/api/missions", headers=AUTH).json()
 
 
-FUZZ = settings(max_examples=60, deadline=None,
+# make fuzz raises the count (FUZZ_EXAMPLES) and draws fresh examples (tests/conftest.py)
+FUZZ = settings(max_examples=int(os.environ.get("FUZZ_EXAMPLES", "60")), deadline=None,
                 suppress_health_check=[HealthCheck.function_scoped_fixture])
 
 
 @FUZZ
 @given(doc=hostile_mission())
+@example(doc={**MISSION, "segments": [  # found by CI: 1e308**2 overflowed the length check
+    MISSION["segments"][0], {**MISSION["segments"][1], "normal": [1e308, 0, 0]}]})
 def test_mission_bodies_are_2xx_or_located_4xx(client: TestClient, doc):
     before = _listing(client)
     for url in ("/api/missions/validate", "/api/missions"):

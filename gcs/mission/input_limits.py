@@ -79,9 +79,12 @@ def _object(loc: str, obj: dict[str, Any], out: list[Problem]) -> None:
         if key == "type" and not isinstance(v, str):
             out.append(Problem(where, f"must be a string, got {type(v).__name__}"))
         elif key in VECTOR_KEYS:
+            before = len(out)
             _vector(where, v, out)
-            if (key == "normal" and isinstance(v, list) and all(map(is_number, v))
-                    and 0.0 < math.fsum(float(x) ** 2 for x in v) < 1e-6):
+            # Length only of a normal whose components passed (hypot: no overflow).
+            if (key == "normal" and len(out) == before and isinstance(v, list)
+                    and all(map(is_number, v))
+                    and 0.0 < math.hypot(*(float(x) for x in v)) < 1e-3):
                 out.append(Problem(where, "must be a vector of length >= 1e-3"))
         elif key in NUMBER_KEYS:
             bound = MAX_COORDINATE_M if key in LENGTH_KEYS else MAX_MAGNITUDE
