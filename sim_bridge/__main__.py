@@ -68,6 +68,9 @@ def add_bridge_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--sign-cfg", type=int, default=None, choices=[0, 1, 2],
                         help="PX4 MAV_SIGN_CFG: 0 unsigned accepted, 1 signed required except "
                              "on USB, 2 always (default 1 with --signing-key, else 0)")
+    parser.add_argument("--log-dir", type=Path, default=None, metavar="DIR",
+                        help="write a ULog per flight (arm..disarm) here and serve them over "
+                             "MAVLink like PX4 (LOG_REQUEST_LIST/DATA; default a new temp dir)")
     parser.add_argument("--seed", type=int, default=0, help="random seed of the simulation")
     parser.add_argument("--duration", type=float, default=None, metavar="S",
                         help="stop after S wall-clock seconds (default: until interrupted)")
@@ -108,7 +111,7 @@ def run_from_args(args: argparse.Namespace) -> int:
                         stream=sys.stderr, force=True)
     try:
         config = config_from_args(args)
-        bridge = MavlinkBridge(config)
+        bridge = MavlinkBridge(config, log_dir=args.log_dir)
     except (BridgeConfigError, GeodeticError, ValueError, OSError) as exc:
         sys.stderr.write(f"sim_bridge: error: {exc}\n")
         return 2

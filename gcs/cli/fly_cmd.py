@@ -29,6 +29,7 @@ from pathlib import Path
 from typing import Any
 
 from gcs.cli.output import Progress, emit_json
+from gcs.logs.tlog import TlogWriter
 from gcs.offboard.guidance.guards import SafetyLimits
 from gcs.offboard.guidance.guidance_loop import GuidanceConfig, YawPolicy
 from gcs.offboard.link_budget import (
@@ -36,6 +37,7 @@ from gcs.offboard.link_budget import (
     frame_bytes,
     plan_uplink,
 )
+from gcs.offboard.mavlink_relay import relayable
 from gcs.offboard.runner import (
     MissionRunner,
     RunnerConfig,
@@ -190,6 +192,11 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="write the flight record (docs/flight-record.md) to this file",
     )
     p.add_argument(
+        "--tlog", type=Path, default=None, metavar="FILE",
+        help="write the flight's MAVLink traffic (pymavlink .tlog, docs/logs.md) here "
+             "(default: beside --record, same name with .tlog; not with --in-process)",
+    )
+    p.add_argument(
         "--sim-speed",
         type=float,
         default=1.0,
@@ -254,6 +261,11 @@ def handler(args: argparse.Namespace) -> int:
         None if args.in_process else (args.connect or DEFAULT_URL), args.signing_key)
     if signing_problem is not None:
         sys.stderr.write(f"gcs fly: {signing_problem}\n")
+        return 2
+    if args.tlog is not None and (args.in_process or not (
+            args.sim or relayable(args.connect or DEFAULT_URL))):
+        sys.stderr.write("gcs fly: --tlog needs a UDP MAVLink link (udpin:// or udpout://, "
+                         "or --sim)\n")
         return 2
     controller: Any = args.controller
     if args.controller == "attitude-rate":
@@ -335,7 +347,8 @@ def attitude_rate_controller(vehicle: str, gains_path: Path | None = None) -> An
 
 async def _fly(args: argparse.Namespace, controller: Any) -> dict[str, Any]:
     child: SimProcess | None = None
-    signing_proxy: SigningProxy | None = None
+    signing_proxy: Any = None
+    tlog: TlogWriter | None = None
     vehicle: Vehicle
     rate = _loop_rate_hz(args)
     attitude_rate = args.controller == "attitude-rate"
@@ -364,7 +377,11 @@ async def _fly(args: argparse.Namespace, controller: Any) -> dict[str, Any]:
                 child.cleanup()
                 raise
             clock = RealClock(speed=args.sim_speed)
-        url, signing_proxy = start_signing_link(url, args.signing_key)
+        tlog_path = args.tlog or (args.record.with_suffix(".tlog")
+                                  if args.record and relayable(url) else None)
+        tlog = TlogWriter(tlog_path).start() if tlog_path is not None else None
+        url, signing_proxy = start_signing_link(url, args.signing_key,
+                                                tap=tlog.record if tlog else None)
         if attitude_rate:
             telemetry = ATTITUDE_RATE_HZ
         else:
@@ -425,6 +442,8 @@ async def _fly(args: argparse.Namespace, controller: Any) -> dict[str, Any]:
             await vehicle.close()
         if signing_proxy is not None:
             signing_proxy.stop()
+        if tlog is not None:
+            tlog.close()
         if child is not None:
             alive = child.alive()
             child.stop()
@@ -437,8 +456,10 @@ async def _fly(args: argparse.Namespace, controller: Any) -> dict[str, Any]:
     out["controller"] = args.controller
     out["rate_hz"] = rate
     out["vehicle"] = args.vehicle
-    if signing_proxy is not None:
+    if isinstance(signing_proxy, SigningProxy):
         out["signing"] = signing_proxy.counters()
+    if tlog is not None:
+        out["tlog"] = {"path": str(tlog.path), **tlog.counters()}
     if attitude_rate:
         out["gains"] = str(args.gains) if args.gains is not None else f"preset {args.vehicle}"
     return out

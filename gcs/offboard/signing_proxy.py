@@ -26,10 +26,7 @@ from __future__ import annotations
 
 import logging
 import os
-import select
-import socket
-import threading
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -43,6 +40,8 @@ from common.mavlink_signing import (  # noqa: E402
     key_id,
     load_key_file,
 )
+from gcs.offboard.mavlink_relay import MavlinkRelay, RelayError, Tap  # noqa: E402
+from gcs.offboard.mavlink_relay import parse_udp_url as _parse_relay_url  # noqa: E402
 
 log = logging.getLogger("gcs.signing_proxy")
 
@@ -50,7 +49,7 @@ UNSIGNED_ACCEPT_LIST = frozenset({mavlink.MAVLINK_MSG_ID_RADIO_STATUS})
 """Unsigned frames a ground station still takes from the link (the radio's own reports)."""
 
 
-class SigningProxyError(ValueError):
+class SigningProxyError(RelayError):
     """The URL cannot be proxied or the key cannot be used; the message says which."""
 
 
@@ -70,35 +69,26 @@ class ProxyStats:
 
 def parse_udp_url(url: str) -> tuple[str, str, int]:
     """``udpin://H:P`` / ``udpout://H:P`` -> (mode, host, port); SigningProxyError otherwise."""
-    scheme, sep, rest = url.partition("://")
-    host, colon, port_s = rest.rpartition(":")
-    if not sep or scheme not in ("udpin", "udpout") or not colon or not host:
-        raise SigningProxyError(
-            f"--signing-key needs a udpin://HOST:PORT or udpout://HOST:PORT link, got {url!r}")
     try:
-        port = int(port_s)
-    except ValueError:
-        raise SigningProxyError(f"{url!r}: port must be an integer") from None
-    if not 1 <= port <= 65535:
-        raise SigningProxyError(f"{url!r}: port must be 1..65535")
-    return scheme, host, port
+        return _parse_relay_url(url, "--signing-key")
+    except RelayError as exc:
+        raise SigningProxyError(str(exc)) from None
 
 
-def _free_loopback_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
-
-
-class SigningProxy:
+class SigningProxy(MavlinkRelay):
     """Signs MAVSDK's frames to the vehicle, verifies the vehicle's frames to MAVSDK.
 
     vehicle_url: the link MAVSDK would have used; key: 32 bytes; link_id: this GCS link's
-    signing link id (0..255). ``start()`` returns the URL to give MAVSDK; ``stop()`` ends it.
+    signing link id (0..255); tap: sees the frames MAVSDK sends and the verified frames it
+    gets (gcs.offboard.mavlink_relay). ``start()`` returns the URL to give MAVSDK; ``stop()``
+    ends it.
     """
 
-    def __init__(self, vehicle_url: str, key: bytes, link_id: int = 1):
-        self.mode, self.host, self.port = parse_udp_url(vehicle_url)
+    thread_name = "signing-proxy"
+
+    def __init__(self, vehicle_url: str, key: bytes, link_id: int = 1, tap: Tap | None = None):
+        parse_udp_url(vehicle_url)
+        super().__init__(vehicle_url, tap, "--signing-key")
         if len(key) != 32:
             raise SigningProxyError("a signing key is 32 bytes")
         self._key = key
@@ -112,84 +102,17 @@ class SigningProxy:
         self._local = mavlink.MAVLink(None)
         self._unsigner = mavlink.MAVLink(None)
         self._local.robust_parsing = True
-        self._vsock: socket.socket | None = None
-        self._msock: socket.socket | None = None
-        self._vehicle: tuple[str, int] | None = None
-        self.mavsdk_port = 0
-        self._stop = threading.Event()
-        self._thread: threading.Thread | None = None
-        self._lock = threading.Lock()
 
-    @property
-    def mavsdk_url(self) -> str:
-        """What MAVSDK connects to (valid after start())."""
-        return f"udpin://127.0.0.1:{self.mavsdk_port}"
-
-    def start(self) -> str:
-        """Open both sockets and start the thread; returns ``mavsdk_url``."""
-        vsock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        if self.mode == "udpin":
-            vsock.bind((self.host, self.port))
-        else:
-            vsock.bind(("0.0.0.0" if self.host not in ("127.0.0.1", "localhost")
-                        else "127.0.0.1", 0))
-            self._vehicle = (self.host, self.port)
-        msock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        msock.bind(("127.0.0.1", 0))
-        for s in (vsock, msock):
-            s.setblocking(False)
-        self._vsock, self._msock = vsock, msock
-        self.mavsdk_port = _free_loopback_port()
-        self._thread = threading.Thread(target=self._run, name="signing-proxy", daemon=True)
-        self._thread.start()
+    def _log_started(self) -> None:
         log.info("signing link: %s://%s:%d <-> MAVSDK %s (key %s, link id %d)", self.mode,
                  self.host, self.port, self.mavsdk_url, key_id(self._key), self.link_id)
-        return self.mavsdk_url
-
-    def stop(self) -> None:
-        """Stop the thread and close the sockets; logs the counters."""
-        self._stop.set()
-        if self._thread is not None:
-            self._thread.join(2.0)
-        for s in (self._vsock, self._msock):
-            if s is not None:
-                s.close()
-        log.info("signing link counters: %s", asdict(self.stats))
 
     def __enter__(self) -> SigningProxy:
         self.start()
         return self
 
-    def __exit__(self, *exc: Any) -> None:
-        self.stop()
-
-    def counters(self) -> dict[str, int]:
-        """A copy of ``stats`` as a dict (thread-safe)."""
-        with self._lock:
-            return asdict(self.stats)
-
-    # -- the thread
-    def _run(self) -> None:
-        assert self._vsock is not None and self._msock is not None
-        while not self._stop.is_set():
-            try:
-                ready, _, _ = select.select([self._vsock, self._msock], [], [], 0.1)
-            except (OSError, ValueError):
-                return
-            advance_timestamp(self._signer)
-            for sock in ready:
-                for _ in range(256):
-                    try:
-                        data, addr = sock.recvfrom(65535)
-                    except (BlockingIOError, InterruptedError):
-                        break
-                    except OSError:
-                        break
-                    with self._lock:
-                        if sock is self._vsock:
-                            self._from_vehicle(data, addr)
-                        else:
-                            self._from_mavsdk(data, addr)
+    def _before_batch(self) -> None:
+        advance_timestamp(self._signer)
 
     def _reset(self, parser: Any) -> None:
         parser.buf = bytearray()
@@ -229,13 +152,9 @@ class SigningProxy:
             u = self._unsigner  # MAVSDK drops signed frames: hand it the verified message plain
             u.srcSystem, u.srcComponent, u.seq = (msg.get_srcSystem(), msg.get_srcComponent(),
                                                   msg.get_seq())
-            self._send(self._msock, bytes(msg.pack(u)), ("127.0.0.1", self.mavsdk_port))
-            self.stats.to_mavsdk += 1
+            self.to_mavsdk(bytes(msg.pack(u)))
 
     def _from_mavsdk(self, data: bytes, addr: tuple[str, int]) -> None:
-        if addr != ("127.0.0.1", self.mavsdk_port):
-            self.stats.dropped_foreign_local += 1
-            return
         p = self._local
         self._reset(p)
         try:
@@ -250,33 +169,31 @@ class SigningProxy:
             if isinstance(msg, mavlink.MAVLink_unknown):
                 self.stats.dropped_unknown_outgoing += 1
                 continue
-            if self._vehicle is None:
-                continue  # udpin: the vehicle has not been heard yet
+            raw = bytes(msg.get_msgbuf())  # what MAVSDK sent, for the tap
             s = self._signer
             s.srcSystem, s.srcComponent, s.seq = (msg.get_srcSystem(), msg.get_srcComponent(),
                                                   msg.get_seq())
-            self._send(self._vsock, bytes(msg.pack(s)), self._vehicle)
-            self.stats.to_vehicle += 1
-
-    @staticmethod
-    def _send(sock: socket.socket | None, buf: bytes, addr: tuple[str, int]) -> None:
-        if sock is None:
-            return
-        try:
-            sock.sendto(buf, addr)
-        except OSError as exc:
-            log.debug("signing proxy: send to %s failed: %s", addr, exc)
+            self.to_vehicle(bytes(msg.pack(s)), tapped=raw)
 
 
-def start_signing_link(url: str, key_file: Path | str | None) -> tuple[str, SigningProxy | None]:
-    """(URL for MAVSDK, proxy or None): with ``key_file`` a started SigningProxy for ``url``."""
+def start_signing_link(url: str, key_file: Path | str | None,
+                       tap: Tap | None = None) -> tuple[str, MavlinkRelay | None]:
+    """(URL for MAVSDK, relay or None) for the vehicle link ``url``.
+
+    With ``key_file`` a started SigningProxy; else with ``tap`` (a flight's tlog recorder) a
+    started plain MavlinkRelay; else no relay and ``url`` itself. The tap sees every frame
+    both ways (gcs.offboard.mavlink_relay).
+    """
     if key_file is None:
-        return url, None
+        if tap is None:
+            return url, None
+        relay = MavlinkRelay(url, tap, "--tlog")
+        return relay.start(), relay
     try:
         key, _ts = load_key_file(key_file)
     except ValueError as exc:
         raise SigningProxyError(str(exc)) from None
-    proxy = SigningProxy(url, key)
+    proxy = SigningProxy(url, key, tap=tap)
     return proxy.start(), proxy
 
 

@@ -18,7 +18,8 @@ clock); telemetry is scheduled on the wall clock per link and message. Message t
 
 This module composes the rooms: ``links`` (transports), ``streams`` (schedules),
 ``telemetry`` (message builders), ``commands`` (COMMAND_LONG/INT + ACK), ``offboard``
-(setpoint messages), ``params``, ``missions`` and ``ftp`` (their protocols).
+(setpoint messages), ``params``, ``missions``, ``ftp`` and ``log_handler`` (their protocols;
+``log_handler`` also writes the flights' ULogs into ``log_dir``).
 """
 
 from __future__ import annotations
@@ -38,6 +39,7 @@ from sim_bridge.mavlink.config import BridgeConfig, BridgeConfigError, build_cor
 from sim_bridge.mavlink.dialect import COMP_ID, mavlink
 from sim_bridge.mavlink.ftp import FtpServer
 from sim_bridge.mavlink.links import Link, Outbox, SerialLink, UdpLink
+from sim_bridge.mavlink.log_handler import LogHandler
 from sim_bridge.mavlink.manual_control import ManualControlInput
 from sim_bridge.mavlink.missions import MissionProtocol
 from sim_bridge.mavlink.offboard import OffboardDecoder
@@ -96,7 +98,7 @@ class MavlinkBridge:
     """
 
     def __init__(self, config: BridgeConfig, core: Any = None,
-                 clock: Callable[[], float] = time.monotonic):
+                 clock: Callable[[], float] = time.monotonic, log_dir: Any = None):
         self.config = config
         self.clock = clock
         self.core = core if core is not None else build_core(config)
@@ -146,6 +148,7 @@ class MavlinkBridge:
                                         lambda: self.telemetry.build("MISSION_CURRENT"))
         self.ftp = FtpServer()
         self.manual = ManualControlInput(self.autopilot)
+        self.logs = LogHandler(self.core, self.autopilot, config.origin, log_dir)
         self._handler_table = self._build_handlers()
 
     @property
@@ -159,7 +162,9 @@ class MavlinkBridge:
         self._stopped = True
 
     def close(self) -> None:
-        """Close all transports."""
+        """Close all transports and the flight log."""
+        if hasattr(self, "logs"):
+            self.logs.close()
         for link in self.links:
             with contextlib.suppress(OSError):
                 link.close()
@@ -198,11 +203,13 @@ class MavlinkBridge:
         for link in self.links:
             self._receive(link, now)
         self._advance_physics(now)
+        self.logs.tick(now)
         self._flush_events(now)
         for link in self.links:
             self._send_streams(link, now)
             self.param_protocol.service(link)
             self.missions.service(link, now)
+            self.logs.service(link)
         busy = time.perf_counter() - t0
         self.busy_s += busy
         self._load_window.append((now, busy))
@@ -285,7 +292,7 @@ class MavlinkBridge:
             m.MAVLINK_MSG_ID_SETUP_SIGNING: self.signing.on_setup_signing,
         }
         for room in (self.commands, self.offboard, self.param_protocol, self.missions,
-                     self.ftp, self.manual):
+                     self.ftp, self.manual, self.logs):
             table.update(room.handlers())
         return table
 
