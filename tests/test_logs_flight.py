@@ -1,0 +1,142 @@
+"""Issue 16, after the flight: one real MAVSDK flight against `python -m sim_bridge --log-dir`
+through the GCS relay leaves (1) a .tlog that pymavlink and `mavlogdump.py` read and whose
+positions are those of the CSV record, and (2) a ULog on the vehicle that pyulog reads, that
+the vehicle lists with its size on disk and that MAVSDK's LogFiles downloads byte for byte.
+
+Positions: the record's estimate columns come from MAVSDK's position_velocity_ned, which is
+LOCAL_POSITION_NED: each row's (n, e, d) must be one of the tlog's LOCAL_POSITION_NED
+samples (the CSV keeps 6 decimals of a float32, hence 1e-6 m). The ULog samples the same
+estimate on the vehicle's clock: where a ULog sample and a LOCAL_POSITION_NED share a
+millisecond of boot time they are one physics state and agree to float32 rounding.
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+os.environ.setdefault("MAVLINK20", "1")
+from pymavlink import mavutil  # noqa: E402
+
+from contract.geodetic import geodetic_to_ned  # noqa: E402
+from gcs.logs.tlog import TlogWriter  # noqa: E402
+from gcs.logs.vehicle_logs import VehicleLogs  # noqa: E402
+from gcs.offboard.mavlink_relay import MavlinkRelay  # noqa: E402
+from gcs.offboard.mavsdk_vehicle import MavsdkVehicle, RealClock  # noqa: E402
+from gcs.offboard.record import read_record  # noqa: E402
+from gcs.offboard.runner import MissionRunner  # noqa: E402
+from gcs.sim_launcher import SimProcess  # noqa: E402
+from sim_bridge.mavlink.config import PX4_SITL_HOME  # noqa: E402
+from tests.test_fly_mavlink import config, short_line  # noqa: E402
+
+pytestmark = [pytest.mark.mavlink, pytest.mark.slow]
+
+SPEED = 1.5
+"""Simulated seconds per wall-clock second. The runner believes the arm when a 1 Hz (wall
+clock) heartbeat shows it within 3 s of vehicle time (gcs.offboard.confirm): at 3x that is
+1 s of wall clock, which a loaded machine misses; at 1.5x it is 2 s."""
+
+
+def read_tlog(path: Path) -> dict[str, list]:
+    """Messages of a .tlog by type, through pymavlink's own log reader."""
+    conn = mavutil.mavlink_connection(str(path))
+    out: dict[str, list] = {}
+    while True:
+        msg = conn.recv_match()
+        if msg is None:
+            break
+        out.setdefault(msg.get_type(), []).append(msg)
+    conn.close()
+    return out
+
+
+async def test_a_flight_leaves_a_tlog_like_its_record_and_a_ulog_the_vehicle_serves(tmp_path):
+    log_dir = tmp_path / "vehicle-logs"
+    sim = SimProcess(speed=SPEED, extra_args=("--log-dir", str(log_dir)))
+    url = await sim.start_async()
+    tlog = TlogWriter(tmp_path / "flight.tlog").start()
+    relay = MavlinkRelay(url, tlog.record)
+    vehicle = MavsdkVehicle(relay.start(), clock=RealClock(speed=SPEED))
+    try:
+        summary = await MissionRunner(vehicle, short_line(), config(tmp_path)).run()
+        assert summary.outcome == "completed", (summary.reason, sim.log_text()[-2000:])
+        assert summary.disarmed
+        logs = VehicleLogs(vehicle.system)
+        entries = await logs.entries()
+        on_disk = sorted(log_dir.glob("*/*.ulg"))
+        assert len(on_disk) == 1 and len(entries) == 1, (entries, on_disk)
+        assert entries[0].id == 0
+        assert entries[0].size_bytes == on_disk[0].stat().st_size
+        got = tmp_path / "downloaded.ulg"
+        done = []
+        await logs.download(0, got, timeout_s=120.0, progress=done.append)
+        assert got.read_bytes() == on_disk[0].read_bytes()
+        assert done and done[-1] == pytest.approx(1.0)
+    finally:
+        await vehicle.close()
+        relay.stop()
+        stats = tlog.close()
+        sim.stop()
+    assert stats.dropped_datagrams == 0
+    lpn = check_tlog_against_record(tmp_path)
+    check_ulog(got, lpn)
+
+
+def check_tlog_against_record(tmp_path: Path) -> list:
+    """The tlog holds both directions, pymavlink and mavlogdump.py read it, and its positions
+    are the record's; returns its LOCAL_POSITION_NED messages."""
+    rows = read_record(tmp_path / "rec.csv")
+    msgs = read_tlog(tmp_path / "flight.tlog")
+
+    lpn = msgs["LOCAL_POSITION_NED"]
+    assert "HEARTBEAT" in msgs and "SET_POSITION_TARGET_LOCAL_NED" in msgs  # ours, outgoing
+    xyz = np.array([[m.x, m.y, m.z] for m in lpn])
+    est = np.array([[float(r["est_n_m"]), float(r["est_e_m"]), float(r["est_d_m"])]
+                    for r in rows if r["est_n_m"] != ""])
+    assert len(est) > 100
+    nearest = np.min(np.linalg.norm(est[:, None, :] - xyz[None, :, :], axis=2), axis=1)
+    assert nearest.max() < 2e-6, nearest.max()
+    stamps = np.array([m._timestamp for m in lpn])
+    assert np.all(np.diff(stamps) >= 0)
+    wall_s = stamps[-1] - stamps[0]
+    assert len(lpn) > 0.8 * 50.0 * wall_s  # streamed at 50 Hz of wall clock
+    gpi = msgs["GLOBAL_POSITION_INT"][-1]
+    n, e, _d = geodetic_to_ned(PX4_SITL_HOME, gpi.lat * 1e-7, gpi.lon * 1e-7, gpi.alt * 1e-3)
+    assert np.hypot(n - est[-1, 0], e - est[-1, 1]) < 0.05
+
+    # mavlogdump.py, pymavlink's own tool
+    tool = Path(sys.executable).parent / "mavlogdump.py"
+    out = subprocess.run([sys.executable, str(tool), "--types", "LOCAL_POSITION_NED",
+                          str(tmp_path / "flight.tlog")], capture_output=True, text=True,
+                         timeout=120, check=True).stdout
+    assert sum("LOCAL_POSITION_NED" in line for line in out.splitlines()) == len(lpn)
+    return lpn
+
+
+def check_ulog(got: Path, lpn: list) -> None:
+    """pyulog reads the downloaded ULog's topics; its estimate agrees with the tlog's."""
+    from pyulog import ULog
+
+    ulog = ULog(str(got))
+    topics = {d.name: d.data for d in ulog.data_list}
+    assert set(topics) >= {"vehicle_local_position", "vehicle_attitude",
+                           "vehicle_global_position", "vehicle_status"}
+    lp = topics["vehicle_local_position"]
+    flight_s = (lp["timestamp"][-1] - lp["timestamp"][0]) * 1e-6
+    assert len(lp["timestamp"]) == pytest.approx(50.0 * flight_s, rel=0.05)
+    assert [m.message for m in ulog.logged_messages] == ["Armed", "Disarmed"]
+    by_ms = {int(m.time_boot_ms): (m.x, m.y, m.z) for m in lpn}
+    same = []  # physics chunks are 10 ms apart: +-1 ms (rounding) is the same state
+    for t, x, y, z in zip(lp["timestamp"], lp["x"], lp["y"], lp["z"], strict=True):
+        ms = [k for k in (int(t // 1000) + d for d in (-1, 0, 1)) if k in by_ms]
+        if ms:
+            same.append((by_ms[ms[0]], (x, y, z)))
+    assert len(same) > 20
+    diffs = np.array([np.subtract(a, b) for a, b in same])
+    assert np.abs(diffs).max() < 1e-5
+    assert max(-z for z in lp["z"]) > 1.0  # it flew
