@@ -93,7 +93,7 @@ class TlogWriter:
         if self._closed:
             return
         try:
-            self._queue.put_nowait((int(self._clock() * 1e6), bytes(data)))
+            self._queue.put_nowait((round(self._clock() * 1e6), bytes(data)))
         except queue.Full:
             self.stats.dropped_datagrams += 1
 
