@@ -25,7 +25,7 @@ from starlette.types import ASGIApp, Message, Receive, Scope, Send
 from gcs.web.body_limit import BodyLimit
 from gcs.web.flight import FlightService
 from gcs.web.problems import located_422
-from gcs.web.routers import field, health, missions, pages, telemetry, vehicle
+from gcs.web.routers import field, health, logs, missions, pages, telemetry, vehicle
 from gcs.web.routers.pages import STATIC_DIR
 from gcs.web.settings import WebSettings
 from gcs.web.store import MissionStore
@@ -73,7 +73,8 @@ FlightFactory = Callable[[WebSettings], FlightService]
 def default_flight(settings: WebSettings) -> FlightService:
     """The FlightService the settings ask for (none, --connect URL or --sim)."""
     return FlightService(
-        connect_url=settings.connect_url, sim=settings.sim, loop_rate_hz=settings.loop_rate_hz
+        connect_url=settings.connect_url, sim=settings.sim, loop_rate_hz=settings.loop_rate_hz,
+        flights_dir=settings.flights_dir,
     )
 
 
@@ -114,7 +115,7 @@ def create_app(
     app.state.store = MissionStore(settings.missions_dir)
     app.state.flight = None
     for router in (health.router, missions.router, field.router, vehicle.router,
-                   telemetry.router, pages.router):
+                   telemetry.router, logs.router, pages.router):
         app.include_router(router)
     app.mount("/static", StaticFiles(directory=STATIC_DIR), name="static")
     app.add_middleware(BodyLimit, settings=settings)

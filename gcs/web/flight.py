@@ -27,6 +27,7 @@ from typing import Any
 
 from contract.modes import FlightMode
 from contract.telemetry import LINK_LOST_AFTER_S, VehicleSnapshot
+from gcs.logs.recording import FlightRecording
 from gcs.mission.model import Mission
 from gcs.offboard.confirm import ARM_HOLD_S, Shows, armed, confirm, in_mode, taking_off
 from gcs.offboard.mavsdk_vehicle import MavsdkVehicle
@@ -82,7 +83,8 @@ class FlightService:
     connect_url: MAVSDK URL of the vehicle (None with sim: the child's); sim: start the
     simulator; loop_rate_hz: guidance rate of the runner; vehicle_factory: builds the Vehicle
     from a URL (MavsdkVehicle by default); runner_config: the runner's settings (rate_hz is
-    loop_rate_hz). Nothing happens until `start()`.
+    loop_rate_hz); flights_dir: where each flight's record, .tlog and summary go
+    (gcs.logs.recording; None: not recorded). Nothing happens until `start()`.
     """
 
     def __init__(
@@ -93,6 +95,7 @@ class FlightService:
         sim_args: tuple[str, ...] = (),
         vehicle_factory: Callable[[str], Vehicle] | None = None,
         runner_config: RunnerConfig | None = None,
+        flights_dir: Any = None,
     ) -> None:
         self.connect_url = connect_url
         self.sim = SimChild(extra_args=sim_args) if sim else None
@@ -112,6 +115,7 @@ class FlightService:
         self.flights = 0
         self._preparing = False
         self.reconnects = 0
+        self.recording = FlightRecording(flights_dir)
 
     # -- lifetime ----------------------------------------------------------------------------
     @property
@@ -135,7 +139,7 @@ class FlightService:
         url = self.url
         if url is None:
             return
-        self.vehicle = self._factory(url)
+        self.vehicle = self._factory(self.recording.wrap(url))
         self._connect_task = asyncio.create_task(self._connect_loop(), name="vehicle-connect")
 
     async def _connect_loop(self) -> None:
@@ -197,6 +201,7 @@ class FlightService:
         if self.vehicle is not None:
             with contextlib.suppress(Exception):
                 await self.vehicle.close()
+        self.recording.stop()
         if self.sim is not None:
             await self.sim.stop()
 
@@ -373,14 +378,17 @@ class FlightService:
         if busy is not None:
             raise busy
         vehicle = self._require_vehicle("start")
-        config = replace(self.runner_config, rate_hz=self.loop_rate_hz)
+        config = replace(self.runner_config, rate_hz=self.loop_rate_hz,
+                         record_path=self.recording.begin(name))
         runner = MissionRunner(vehicle, mission, config)
         self._preparing = True  # a second start meanwhile is refused, not prepared twice
         try:  # preflight (path compile, fence) off the event loop, within the budget
             await asyncio.wait_for(asyncio.to_thread(runner.prepare), budget_s)
         except PreflightError as e:
+            self.recording.discard()
             raise CommandRefused("start", str(e)) from None
         except TimeoutError:
+            self.recording.discard()
             raise CommandRefused("start", f"preflight took over {budget_s:g} s", 503) from None
         finally:
             self._preparing = False
@@ -411,6 +419,7 @@ class FlightService:
     async def _run(self, runner: MissionRunner) -> None:
         try:
             summary = await runner.run()
+            self.last_summary = summary.to_dict()
         except asyncio.CancelledError:
             self.last_summary = {"outcome": FlightOutcome.ABORTED, "reason": "server stopping"}
             raise
@@ -418,7 +427,8 @@ class FlightService:
             log.exception("mission runner crashed")
             self.last_summary = {"outcome": FlightOutcome.FAILED, "reason": f"runner error: {e}"}
             return
-        self.last_summary = summary.to_dict()
+        finally:
+            self.recording.end(self.last_summary)
         log.info("flight ended: %s (%s)", summary.outcome, summary.reason)
 
     def _live(self, command: str, call: Callable[[MissionRunner], None]) -> str:

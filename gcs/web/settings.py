@@ -30,6 +30,8 @@ class WebSettings(BaseModel):
     request body read [bytes] (413 beyond, see gcs.web.body_limit). validate_budget_s: time a
     mission's validation and preflight may take off the event loop before a 503 [s].
     request_workers: worker threads for request handlers (validation of user input).
+    flights_dir: where every flight's CSV record, .tlog and summary are written and listed
+    (gcs.logs; None: flights are not recorded).
     """
 
     model_config = ConfigDict(frozen=True, extra="forbid")
@@ -49,6 +51,7 @@ class WebSettings(BaseModel):
     max_body_bytes: int = Field(512 * 1024, ge=1024, le=64 * 1024 * 1024)
     validate_budget_s: float = Field(2.0, gt=0.0, le=60.0)
     request_workers: int = Field(2, ge=1, le=40)
+    flights_dir: Path | None = None
 
     @field_validator("allowed_origins")
     @classmethod
