@@ -9,6 +9,7 @@ import json
 import os
 from pathlib import Path
 
+import numpy as np
 import pytest
 from fastapi.testclient import TestClient
 
@@ -129,7 +130,7 @@ def test_a_web_flight_is_recorded_and_its_logs_download(tmp_path):
                    "defaults": {"speed": 1.0},
                    "segments": [{"type": "line", "start": [0, 0, -1.5], "end": [3, 0, -1.5]}],
                    "geofence": {"max_horizontal_m": 20, "max_altitude_m": 5}}
-        r = srv.http.post("/api/vehicle/start", json={"mission": mission}, timeout=30.0)
+        r = srv.http.post("/api/vehicle/mission/start", json={"mission": mission}, timeout=30.0)
         assert r.status_code == 200, r.text
         srv.wait_for(lambda f: (f["guidance"].get("summary") or {}).get("outcome") is not None,
                      120, "the flight's end")
@@ -141,11 +142,12 @@ def test_a_web_flight_is_recorded_and_its_logs_download(tmp_path):
         tlog.write_bytes(srv.http.get(f"/api/logs/flights/{fid}/tlog").content)
         assert tlog.read_bytes() == (tmp_path / "flights" / f"{fid}.tlog").read_bytes()
         rows = read_record(tmp_path / "flights" / f"{fid}.csv")
-        positions = {(round(m.x, 5), round(m.y, 5), round(m.z, 5))
-                     for m in read_tlog(tlog)["LOCAL_POSITION_NED"]}
-        est = [(round(float(r["est_n_m"]), 5), round(float(r["est_e_m"]), 5),
-                round(float(r["est_d_m"]), 5)) for r in rows if r["est_n_m"] != ""]
-        assert len(est) > 50 and sum(p in positions for p in est) >= 0.95 * len(est)
+        xyz = np.array([[m.x, m.y, m.z] for m in read_tlog(tlog)["LOCAL_POSITION_NED"]])
+        est = np.array([[float(r[k]) for k in ("est_n_m", "est_e_m", "est_d_m")]
+                        for r in rows if r["est_n_m"] != ""])
+        assert len(est) > 50  # every estimate the runner used is a LOCAL_POSITION_NED sent
+        nearest = np.min(np.linalg.norm(est[:, None, :] - xyz[None, :, :], axis=2), axis=1)
+        assert nearest.max() < 2e-6, nearest.max()
         summary = json.loads((tmp_path / "flights" / f"{fid}.json").read_text())
         assert summary["tlog"]["dropped_datagrams"] == 0
 
