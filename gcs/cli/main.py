@@ -10,6 +10,7 @@ from collections.abc import Sequence
 from gcs.cli import (
     fly_cmd,
     link_cmd,
+    logs_cmd,
     mission_cmd,
     params_cmd,
     scenario_cmd,
@@ -28,6 +29,7 @@ COMMAND_MODULES = (
     serve_cmd,
     params_cmd,
     link_cmd,
+    logs_cmd,
 )
 
 
