@@ -41,9 +41,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--port", type=int, default=8000, help="TCP port (0: any free port)")
     p.add_argument("--missions", type=Path, default=Path("missions"), metavar="DIR",
                    help="directory of stored missions (default ./missions)")
-    p.add_argument("--flights", type=Path, default=Path("flights"), metavar="DIR",
+    p.add_argument("--flights", type=Path, default=None, metavar="DIR",
                    help="every flight's record, .tlog and summary go here and are listed "
-                        "for download (default ./flights; docs/logs.md)")
+                        "for download (default: 'flights' beside --missions; docs/logs.md)")
     p.add_argument("--token", default=None,
                    help=f"access token (default ${TOKEN_ENV}, else a new random one)")
     p.add_argument("--public-telemetry", action="store_true",
@@ -104,7 +104,7 @@ def run_serve(args: argparse.Namespace) -> int:
             host=args.host,
             port=port,
             missions_dir=args.missions,
-            flights_dir=args.flights,
+            flights_dir=args.flights or args.missions.parent / "flights",
             public_telemetry=args.public_telemetry,
             allowed_origins=tuple(args.allow_origin),
             allowed_hosts=tuple(args.allow_host),
