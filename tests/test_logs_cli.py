@@ -92,3 +92,37 @@ def test_the_vehicles_logs_list_and_download_byte_for_byte(capsys, tmp_path):
         assert dest.read_bytes() == files[1].read_bytes()
         rc, out = run(capsys, "download", "5", "--connect", sim.url, "--timeout", "15")
         assert rc == 2 and "has no log 5" in out["problems"][0]["msg"]
+
+
+LINE = {"schema": "streamline.mission/1", "name": "cli tlog line", "defaults": {"speed": 1.0},
+        "segments": [{"type": "line", "start": [0, 0, -1.5], "end": [3, 0, -1.5]}],
+        "geofence": {"max_horizontal_m": 20, "max_altitude_m": 5}}
+
+
+def test_tlog_needs_a_udp_link(capsys, tmp_path):
+    mission = tmp_path / "line.json"
+    mission.write_text(json.dumps(LINE))
+    for extra in (["--in-process"], ["--connect", "serial:///dev/ttyUSB0:57600"]):
+        capsys.readouterr()
+        rc = main(["fly", str(mission), *extra, "--tlog", str(tmp_path / "x.tlog")])
+        assert rc == 2 and "--tlog needs a UDP MAVLink link" in capsys.readouterr().err
+
+
+@pytest.mark.mavlink
+@pytest.mark.slow
+def test_gcs_fly_writes_the_tlog_beside_the_record(capsys, tmp_path):
+    from tests.test_logs_flight import read_tlog
+
+    mission = tmp_path / "line.json"
+    mission.write_text(json.dumps(LINE))
+    capsys.readouterr()
+    rc = main(["fly", str(mission), "--sim", "--sim-speed", "1.5", "--record",
+               str(tmp_path / "rec.csv"), "--connect-timeout", "10", "--json"])
+    out = json.loads(capsys.readouterr().out)
+    assert rc == 0, out
+    assert out["tlog"]["path"] == str(tmp_path / "rec.tlog") and "signing" not in out
+    assert out["tlog"]["dropped_datagrams"] == 0 and out["tlog"]["frames"] > 1000
+    msgs = read_tlog(tmp_path / "rec.tlog")
+    assert sum(len(v) for v in msgs.values()) == out["tlog"]["frames"]
+    assert {"HEARTBEAT", "LOCAL_POSITION_NED", "SET_POSITION_TARGET_LOCAL_NED",
+            "COMMAND_LONG"} <= set(msgs)
