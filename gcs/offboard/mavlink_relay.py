@@ -20,6 +20,7 @@ sends to H:P); MAVSDK is given ``udpin://127.0.0.1:<free port>``.
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import select
 import socket
@@ -29,6 +30,9 @@ from dataclasses import asdict, dataclass
 from typing import Any
 
 log = logging.getLogger("gcs.mavlink_relay")
+
+RECEIVE_BUFFER_BYTES = 1 << 20
+"""Socket receive buffer asked for each side (the kernel may cap it, net.core.rmem_max)."""
 
 Tap = Callable[[bytes], None]
 """Receives one datagram's bytes (one or more MAVLink frames); must not block."""
@@ -122,6 +126,8 @@ class MavlinkRelay:
         msock.bind(("127.0.0.1", 0))
         for s in (vsock, msock):
             s.setblocking(False)
+            with contextlib.suppress(OSError):  # absorb bursts while the thread waits for the GIL
+                s.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, RECEIVE_BUFFER_BYTES)
         self._vsock, self._msock = vsock, msock
         self.mavsdk_port = free_loopback_port()
         self._thread = threading.Thread(target=self._run, name=self.thread_name, daemon=True)

@@ -17,6 +17,10 @@ link (UDP both sides):
   and replayed frames are dropped and counted (``stats``). The vehicle's address is learnt
   (udpin) from verified frames only, so a forged datagram cannot redirect the link.
 
+It is ``gcs.offboard.mavlink_relay.MavlinkRelay`` (sockets, thread, MAVSDK-port check) with
+the two forwarding steps replaced; a ``tap`` (the flight's .tlog, docs/logs.md) sees the frames
+MAVSDK sends, before signing, and the verified frames it gets, without their signature.
+
 The key is never logged (``common.mavlink_signing.key_id`` names it). URLs: ``udpin://H:P``
 (the proxy listens on H:P for the vehicle, as MAVSDK would) and ``udpout://H:P`` (the proxy
 sends to the vehicle at H:P); MAVSDK is given ``udpin://127.0.0.1:<free port>``.
