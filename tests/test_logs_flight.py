@@ -12,7 +12,10 @@ millisecond of boot time they are one physics state and agree to float32 roundin
 
 from __future__ import annotations
 
+import asyncio
+import json
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -40,6 +43,16 @@ SPEED = 1.5
 """Simulated seconds per wall-clock second. The runner believes the arm when a 1 Hz (wall
 clock) heartbeat shows it within 3 s of vehicle time (gcs.offboard.confirm): at 3x that is
 1 s of wall clock, which a loaded machine misses; at 1.5x it is 2 s."""
+
+
+def read_tlog_in_order(path: Path) -> list:
+    """Every message of a .tlog in file order, through pymavlink's own log reader."""
+    conn = mavutil.mavlink_connection(str(path))
+    out = []
+    while (msg := conn.recv_match()) is not None:
+        out.append(msg)
+    conn.close()
+    return out
 
 
 def read_tlog(path: Path) -> dict[str, list]:
@@ -79,11 +92,20 @@ async def test_a_flight_leaves_a_tlog_like_its_record_and_a_ulog_the_vehicle_ser
         assert done and done[-1] == pytest.approx(1.0)
     finally:
         await vehicle.close()
+        sim.stop()  # first: what it sends until it stops still reaches the relay
+        await asyncio.sleep(0.5)  # the relay drains its socket
         relay.stop()
         stats = tlog.close()
-        sim.stop()
     assert stats.dropped_datagrams == 0
     lpn = check_tlog_against_record(tmp_path)
+    # nothing lost: the vehicle numbers its messages on the link (MAVLink seq, mod 256), and
+    # every one from the relay's start to the simulator's stop is in the tlog, in order
+    seqs = [m.get_seq() for m in read_tlog_in_order(tmp_path / "flight.tlog")
+            if (m.get_srcSystem(), m.get_srcComponent()) == (1, 1)]
+    gaps = sum((b - a) % 256 != 1 for a, b in zip(seqs, seqs[1:], strict=False))
+    assert len(seqs) > 2000 and gaps == 0, (len(seqs), gaps)
+    sent = json.loads(re.search(r"link api counters: (\{.*\})", sim.log_text()).group(1))
+    assert 0 <= sent["tx_messages"] - len(seqs) <= 10  # the launcher's readiness heartbeat
     check_ulog(got, lpn)
 
 
@@ -103,11 +125,16 @@ def check_tlog_against_record(tmp_path: Path) -> list:
     assert nearest.max() < 2e-6, nearest.max()
     stamps = np.array([m._timestamp for m in lpn])
     assert np.all(np.diff(stamps) >= 0)
-    wall_s = stamps[-1] - stamps[0]
-    assert len(lpn) > 0.8 * 50.0 * wall_s  # streamed at 50 Hz of wall clock
-    gpi = msgs["GLOBAL_POSITION_INT"][-1]
-    n, e, _d = geodetic_to_ned(PX4_SITL_HOME, gpi.lat * 1e-7, gpi.lon * 1e-7, gpi.alt * 1e-3)
-    assert np.hypot(n - est[-1, 0], e - est[-1, 1]) < 0.05
+    # GLOBAL_POSITION_INT is the same estimate about the origin: where it shares a boot-time
+    # millisecond with a LOCAL_POSITION_NED (one physics state) they agree to its 1e-7 deg
+    # (1.1 cm) and 1 mm quantisation
+    by_ms = {int(m.time_boot_ms): m for m in lpn}
+    pairs = [(g, by_ms[int(g.time_boot_ms)]) for g in msgs["GLOBAL_POSITION_INT"]
+             if int(g.time_boot_ms) in by_ms]
+    assert len(pairs) > 50
+    for g, m in pairs:
+        n, e, d = geodetic_to_ned(PX4_SITL_HOME, g.lat * 1e-7, g.lon * 1e-7, g.alt * 1e-3)
+        assert abs(n - m.x) < 0.015 and abs(e - m.y) < 0.015 and abs(d - m.z) < 0.002
 
     # mavlogdump.py, pymavlink's own tool
     tool = Path(sys.executable).parent / "mavlogdump.py"

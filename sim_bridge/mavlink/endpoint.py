@@ -203,7 +203,6 @@ class MavlinkBridge:
         for link in self.links:
             self._receive(link, now)
         self._advance_physics(now)
-        self.logs.tick(now)
         self._flush_events(now)
         for link in self.links:
             self._send_streams(link, now)
@@ -236,6 +235,7 @@ class MavlinkBridge:
             core.step(TICK_STEPS)
             self.steps_run += TICK_STEPS
             self.autopilot.tick(now)
+            self.logs.tick(now)  # the flight's ULog, sampled on simulation time
         if self.steps_run == 0:
             self.autopilot.tick(now)
 
