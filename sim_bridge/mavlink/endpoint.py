@@ -18,7 +18,8 @@ clock); telemetry is scheduled on the wall clock per link and message. Message t
 
 This module composes the rooms: ``links`` (transports), ``streams`` (schedules),
 ``telemetry`` (message builders), ``commands`` (COMMAND_LONG/INT + ACK), ``offboard``
-(setpoint messages), ``params``, ``missions`` and ``ftp`` (their protocols).
+(setpoint messages), ``params``, ``missions`` and ``ftp`` (their protocols), and
+``component_metadata`` (COMPONENT_METADATA and the files it points at, served over ``ftp``).
 """
 
 from __future__ import annotations
@@ -34,6 +35,7 @@ from typing import Any
 
 from sim_bridge.autopilot import Autopilot, Severity
 from sim_bridge.mavlink.commands import CommandHandler
+from sim_bridge.mavlink.component_metadata import ComponentMetadataServer
 from sim_bridge.mavlink.config import BridgeConfig, BridgeConfigError, build_core, parse_serial
 from sim_bridge.mavlink.dialect import COMP_ID, mavlink
 from sim_bridge.mavlink.ftp import FtpServer
@@ -144,7 +146,9 @@ class MavlinkBridge:
         self.param_protocol = ParamProtocol(self.core, self.outbox)
         self.missions = MissionProtocol(self.autopilot, self.outbox,
                                         lambda: self.telemetry.build("MISSION_CURRENT"))
-        self.ftp = FtpServer()
+        self.component_metadata = ComponentMetadataServer(
+            self.core.params, self.telemetry.time_boot_ms, self.commands)
+        self.ftp = FtpServer(self.component_metadata.files)
         self.manual = ManualControlInput(self.autopilot)
         self._handler_table = self._build_handlers()
 
@@ -285,7 +289,7 @@ class MavlinkBridge:
             m.MAVLINK_MSG_ID_SETUP_SIGNING: self.signing.on_setup_signing,
         }
         for room in (self.commands, self.offboard, self.param_protocol, self.missions,
-                     self.ftp, self.manual):
+                     self.ftp, self.manual, self.component_metadata):
             table.update(room.handlers())
         return table
 
