@@ -344,6 +344,13 @@ def load_param_file(path: Path | str, *, allow_unknown: bool = False) -> ParamSe
         raise ParamFileError(path, [(0, "file not found")]) from None
     except (OSError, UnicodeDecodeError) as exc:
         raise ParamFileError(path, [(0, f"cannot read: {exc}")]) from None
+    return parse_param_text(text, path, allow_unknown=allow_unknown)
+
+
+def parse_param_text(text: str, source: Path | str = "<text>", *,
+                     allow_unknown: bool = False) -> ParamSet:
+    """A QGC .params file's text (``source`` names it in errors); as ``load_param_file``."""
+    path = source
     problems: list[tuple[int, str]] = []
     out = ParamSet(allow_unknown=allow_unknown)
     seen: dict[str, int] = {}

@@ -25,7 +25,7 @@ from starlette.types import ASGIApp, Message, Receive, Scope, Send
 from gcs.web.body_limit import BodyLimit
 from gcs.web.flight import FlightService
 from gcs.web.problems import located_422
-from gcs.web.routers import field, health, missions, pages, telemetry, vehicle
+from gcs.web.routers import field, health, missions, pages, params, telemetry, vehicle
 from gcs.web.routers.pages import STATIC_DIR
 from gcs.web.settings import WebSettings
 from gcs.web.store import MissionStore
@@ -116,6 +116,7 @@ def create_app(
     for router in (health.router, missions.router, field.router, vehicle.router,
                    telemetry.router, pages.router):
         app.include_router(router)
+    app.include_router(params.router)  # the parameter screen (gcs.params, docs/parameters.md)
     app.mount("/static", StaticFiles(directory=STATIC_DIR), name="static")
     app.add_middleware(BodyLimit, settings=settings)
     app.add_middleware(SecurityHeaders)
