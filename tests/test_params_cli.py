@@ -47,6 +47,7 @@ def test_show_reports_problems_with_line_numbers(tmp_path, capsys):
     obj = json.loads(out)
     assert code == 2 and not obj["ok"]
     assert [p["line"] for p in obj["problems"]] == [2, 3]
+    assert [p["loc"] for p in obj["problems"]] == [f"{f}:2", f"{f}:3"]
 
 
 def test_show_missing_file(tmp_path, capsys):
@@ -61,7 +62,8 @@ def test_diff_without_vehicle_says_no_heartbeat(capsys):
                        f"udpin://127.0.0.1:{port}", "--timeout", "0.5", "--json")
     obj = json.loads(out)
     assert code == 2 and not obj["ok"]
-    assert "no autopilot heartbeat" in obj["error"] and str(port) in obj["error"]
+    msg = obj["problems"][0]["msg"]
+    assert "no autopilot heartbeat" in msg and str(port) in msg
 
 
 def test_download_refuses_to_overwrite(tmp_path, capsys):
@@ -69,3 +71,25 @@ def test_download_refuses_to_overwrite(tmp_path, capsys):
     f.write_text("keep")
     code, _, err = run(capsys, "params", "download", str(f), "--connect", "udpin://127.0.0.1:9")
     assert code == 2 and "exists" in err and f.read_text() == "keep"
+
+
+def test_show_unknown_vehicle_lists_the_known_ones(capsys):
+    code, _, err = run(capsys, "params", "show", "nohexa")
+    assert code == 2
+    assert "unknown vehicle 'nohexa'" in err and "custom_hexa, typhoon_h480" in err
+    code, out, _ = run(capsys, "params", "show", "nohexa", "--json")
+    obj = json.loads(out)
+    assert code == 2 and obj == {"ok": False, "problems": [{
+        "loc": "file", "msg": "unknown vehicle 'nohexa' and no such file; known vehicles: "
+        "custom_hexa, typhoon_h480"}]}
+
+
+def test_list_offline_gives_table_metadata(capsys):
+    code, out, _ = run(capsys, "params", "list", "custom_hexa", "--json", "--search", "cruise")
+    obj = json.loads(out)
+    assert code == 0 and obj["metadata"]["source"] == "table"
+    (r,) = obj["params"]
+    assert r["name"] == "MPC_XY_CRUISE" and r["value"] == 3.0 and r["units"] == "m/s"
+    assert (r["min"], r["max"], r["default"], r["non_default"]) == (3.0, 20.0, 5.0, True)
+    code, _, err = run(capsys, "params", "list")
+    assert code == 2 and "give a parameter FILE" in err

@@ -1,9 +1,13 @@
-"""`gcs params show|diff|upload|download`: PX4 parameter files and a live vehicle.
+"""`gcs params show|list|diff|upload|download`: PX4 parameter files and a live vehicle.
 
 FILE is a QGC .params file, or a vehicle name (custom_hexa, typhoon_h480) meaning
-firmware_params/<name>.params. Exit codes: 0 ok (diff: no differences; upload: vehicle matches
-the file), 1 differences or failed/unverified writes, 2 bad input (file errors, no vehicle,
-armed vehicle).
+firmware_params/<name>.params; an unknown name lists the known ones. `list` prints every
+parameter with its metadata (what the browser's parameter screen shows): with --connect the
+vehicle's values and the vehicle's own metadata (COMPONENT_METADATA, gcs.params), else FILE's
+values with the built-in table; `metadata.source` says which. Exit codes: 0 ok (diff: no
+differences; upload: vehicle matches the file), 1 differences or failed/unverified writes, 2
+bad input (file errors, unknown vehicle, no vehicle, armed vehicle). Errors under --json are
+`{"ok": false, "problems": [{"loc", "msg"}]}`.
 """
 
 from __future__ import annotations
@@ -95,6 +99,19 @@ def register(sub: argparse._SubParsersAction) -> None:
                     help="skip parameters matching GLOB (repeatable), e.g. 'SYS_AUTOSTART'")
     up.set_defaults(func=cmd_upload)
 
+    lst = psub.add_parser("list", help="every parameter with its metadata (vehicle or file)")
+    lst.add_argument("file", metavar="FILE", nargs="?", default=None,
+                     help="parameter file or vehicle name (offline: the built-in metadata)")
+    lst.add_argument("--connect", metavar="URL", default=None,
+                     help="read values and metadata from the vehicle at URL instead")
+    lst.add_argument("--timeout", type=float, default=10.0, metavar="S",
+                     help="seconds to wait for the autopilot (default 10)")
+    lst.add_argument("--search", metavar="TEXT", default="",
+                     help="only names, descriptions or groups containing TEXT")
+    lst.add_argument("--json", action="store_true", help="print one JSON object")
+    add_signing_argument(lst)
+    lst.set_defaults(func=cmd_list)
+
     down = psub.add_parser("download", help="save all of a vehicle's parameters to FILE")
     common(down, True, "output .params file")
     down.add_argument("--force", action="store_true", help="overwrite an existing FILE")
@@ -115,20 +132,33 @@ def resolve_file(text: str) -> Path:
     return path
 
 
-def _fail(args: argparse.Namespace, message: str, code: int = 2, **extra: Any) -> int:
+def unknown_vehicle(text: str) -> str | None:
+    """The message for a bare name that is neither a file nor a known vehicle (else None)."""
+    path = Path(text)
+    if path.exists() or path.suffix or "/" in text or text in available_param_vehicles():
+        return None
+    known = ", ".join(available_param_vehicles()) or "none"
+    return f"unknown vehicle {text!r} and no such file; known vehicles: {known}"
+
+
+def _fail(args: argparse.Namespace, message: str, code: int = 2, loc: str = "vehicle",
+          **extra: Any) -> int:
     if getattr(args, "json", False):
-        emit_json({"ok": False, "error": message, **extra})
+        emit_json({"ok": False, "problems": [{"loc": loc, "msg": message}], **extra})
     else:
         sys.stderr.write(f"gcs params: {message}\n")
     return code
 
 
 def _load(args: argparse.Namespace) -> ParamSet | int:
+    unknown = unknown_vehicle(args.file)
+    if unknown is not None:
+        return _fail(args, unknown, loc="file")
     path = resolve_file(args.file)
     try:
         return load_param_file(path, allow_unknown=getattr(args, "allow_unknown", False))
     except ParamFileError as exc:
-        problems = [{"line": ln, "message": msg} for ln, msg in exc.problems]
+        problems = [{"loc": f"{path}:{ln}", "msg": msg, "line": ln} for ln, msg in exc.problems]
         if args.json:
             emit_json({"ok": False, "file": str(path), "problems": problems})
         else:
@@ -288,7 +318,7 @@ def cmd_download(args: argparse.Namespace) -> int:
 
     path = Path(args.file)
     if path.exists() and not args.force:
-        return _fail(args, f"{path} exists; add --force to overwrite")
+        return _fail(args, f"{path} exists; add --force to overwrite", loc="file")
 
     async def run():
         link = await _connect(args, connect)
@@ -304,7 +334,7 @@ def cmd_download(args: argparse.Namespace) -> int:
     try:
         save_param_file(path, params, comment=f"Downloaded from {args.connect}")
     except (OSError, ParamError) as exc:
-        return _fail(args, f"cannot write {path}: {exc}")
+        return _fail(args, f"cannot write {path}: {exc}", loc="file")
     known = sum(1 for n in params.names() if n in PARAM_META)
     if args.json:
         emit_json({"ok": True, "file": str(path), "connect": args.connect, "count": len(params),
@@ -312,4 +342,66 @@ def cmd_download(args: argparse.Namespace) -> int:
         return 0
     print(f"saved {len(params)} parameters from {args.connect} to {path} "
           f"({known} described in airframe.param_meta)")
+    return 0
+
+
+# ---------------------------------------------------------------------------------------------
+# list
+
+
+def cmd_list(args: argparse.Namespace) -> int:
+    """Every parameter with its metadata: the vehicle's (--connect) or FILE's with the table."""
+    from gcs.params.metadata import MetadataError, table_metadata
+    from gcs.params.screen import row
+
+    if args.connect is None and args.file is None:
+        return _fail(args, "give a parameter FILE (or vehicle name) or --connect URL",
+                     loc="file")
+    if args.connect is not None:
+        from gcs.offboard.params_sync import ParamSyncError, connect, download
+        from gcs.params.vehicle_metadata import fetch_vehicle_metadata
+
+        async def run():
+            link = await _connect(args, connect)
+            try:
+                values = await download(link)
+                try:
+                    meta = await fetch_vehicle_metadata(link.system, max(args.timeout, 5.0))
+                except MetadataError as exc:
+                    meta = table_metadata(f"built-in table: {exc}")
+                return values, meta
+            finally:
+                link.close()
+
+        try:
+            values, meta = _run(run())
+        except ParamSyncError as exc:
+            return _fail(args, str(exc))
+        origin = args.connect
+    else:
+        loaded = _load(args)
+        if isinstance(loaded, int):
+            return loaded
+        values, meta = loaded, table_metadata("built-in table (offline: a file, no vehicle)")
+        origin = str(resolve_file(args.file))
+    q = args.search.lower()
+    rows = [row(n, v, t, meta.get(n), None) for n, v, t in values.entries()]
+    rows = [r for r in rows if not q or q in r["name"].lower()
+            or q in r["short_desc"].lower() or q in r["group"].lower()]
+    if args.json:
+        emit_json({"ok": True, "from": origin, "count": len(rows),
+                   "metadata": {"source": meta.source, "note": meta.note}, "params": rows})
+        return 0
+    print(f"{origin}: {len(rows)} parameters; metadata from the {meta.source} ({meta.note})")
+    group = None
+    for r in sorted(rows, key=lambda r: (r["group"], r["name"])):
+        if r["group"] != group:
+            group = r["group"]
+            print(f"[{group}]")
+        lo = "-inf" if r["min"] is None else _fmt(r["min"])
+        hi = "inf" if r["max"] is None else _fmt(r["max"])
+        rng = "" if r["min"] is None and r["max"] is None else f"{lo}..{hi}"
+        mark = "*" if r["non_default"] else " "
+        desc = r["short_desc"] or ("(unknown: no metadata)" if not r["known"] else "")
+        print(f"  {r['name']:<16}{mark}{_fmt(r['value']):>12} {r['units']:<12}{rng:<18}{desc}")
     return 0
