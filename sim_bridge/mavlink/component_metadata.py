@@ -179,6 +179,7 @@ class ComponentMetadataServer:
         if reply is None:
             return False
         self.requests += 1
+        link.stats.commands += 1
         link.send(reply)  # the message, then the ACK, as PX4's request_message() does
         link.send(mavlink.MAVLink_command_ack_message(
             msg.command, int(CommandResult.ACCEPTED), 0, 0, msg.get_srcSystem(),
