@@ -175,20 +175,21 @@ class ParamScreen:
     # -- set
     async def set(self, name: str, value: Any) -> dict[str, Any]:
         """Validate and write one value; returns the row as read back."""
-        if self.values is None or name not in self.values:
-            await self.refresh()
-        assert self.values is not None
-        if name not in self.values:
+        backend = self.backend()
+        values = self.values
+        if values is None or name not in values:
+            values = await self.refresh()
+        if name not in values:
             raise ScreenError(404, "name", f"the vehicle has no parameter {name[:20]!r}")
-        ptype = self.values.type_of(name)
+        ptype = values.type_of(name)
         meta = await self.meta()
         try:
             out = check_value(meta.get(name), name, value, ptype)
         except MetadataError as exc:
             raise ScreenError(422, "value", str(exc)) from None
         self._refuse_if_armed(f"setting {name}")
-        back = await self.backend().write(name, out, ptype)
-        self.values.set(name, back, ptype)
+        back = await backend.write(name, out, ptype)
+        values.set(name, back, ptype)
         if not values_equal(back, out, ptype):
             raise ScreenError(409, "value", f"{name}: wrote {out}, the vehicle reports {back}")
         log.info("parameter %s set to %s", name, back)
@@ -249,16 +250,17 @@ class ParamScreen:
         if bad:
             raise ScreenError(422, f"params.{bad[0]['name']}", bad[0]["problem"])
         self._refuse_if_armed(f"writing {len(changed)} parameters")
-        assert self.values is not None
+        backend = self.backend()
+        values = self.values if self.values is not None else await self.refresh()
         written, failed = [], []
         for r in changed:
-            ptype = self.values.type_of(r["name"])
+            ptype = values.type_of(r["name"])
             try:
-                back = await self.backend().write(r["name"], r["file"], ptype)
+                back = await backend.write(r["name"], r["file"], ptype)
             except ScreenError as exc:
                 failed.append({"name": r["name"], "reason": exc.reason})
                 continue
-            self.values.set(r["name"], back, ptype)
+            values.set(r["name"], back, ptype)
             if values_equal(back, r["file"], ptype):
                 written.append(r["name"])
             else:
