@@ -16,7 +16,7 @@ import asyncio
 from typing import Annotated, Any
 
 from fastapi import APIRouter, HTTPException, Request
-from pydantic import BaseModel, Field, StrictFloat, StrictInt
+from pydantic import BaseModel, Field, StrictBool, StrictFloat, StrictInt
 
 from airframe.params import ParamError, available_param_vehicles, load_vehicle_params
 from gcs.params.screen import MAX_FILE_CHARS, ParamScreen, ScreenError, VehicleLink
@@ -56,7 +56,7 @@ class FileRequest(BaseModel):
 class ApplyRequest(FileRequest):
     """Write the file's differing values; ``confirm`` must be true; ``names`` limits it."""
 
-    confirm: bool = False
+    confirm: StrictBool = False
     names: Annotated[list[ParamName], Field(max_length=5000)] | None = None
 
 
