@@ -91,6 +91,12 @@ def test_search_edit_refuse_armed_and_diff_in_chromium(server: Server, tmp_path:
         assert "refused" in message and "armed" in message
         assert _value("MPC_XY_CRUISE", server) == pytest.approx(4.5)
 
+        # Compared with the firmware file, the edited value is marked as changed from it.
+        page.select_option("#params-reference", "custom_hexa")
+        page.wait_for_selector("#params-groups tr.changed[data-name='MPC_XY_CRUISE']")
+        assert "compared with custom_hexa.params" in page.inner_text("#params-count")
+        assert "≠ file" in row.inner_text()
+
         # Diff an uploaded file: one change, marked on the list as changed from the file.
         page.set_input_files("#params-file", str(upload))
         page.wait_for_selector("#params-diff tr[data-name='MPC_XY_CRUISE'][data-status='changed']")

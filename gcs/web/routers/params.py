@@ -105,9 +105,10 @@ def _http(exc: ScreenError, command: str) -> HTTPException:
 async def list_params(request: Request, flight: FlightDep, refresh: bool = True
                       ) -> dict[str, Any]:
     try:
-        return await get_screen(request, flight).listing(refresh=refresh)
+        out = await get_screen(request, flight).listing(refresh=refresh)
     except ScreenError as exc:
         raise _http(exc, "param-list") from None
+    return {**out, "references": available_param_vehicles()}
 
 
 @router.post("/set", responses=REFUSED, summary="Write one parameter (refused while armed)")

@@ -75,6 +75,8 @@ export class ParamsView {
     this.search = el("input", { type: "search", id: "params-search", placeholder: "search name or description", "aria-label": "search parameters" });
     this.search.addEventListener("input", () => this.render());
     this.source = el("span", { id: "params-source", class: "pill" }, "metadata: –");
+    this.refSelect = el("select", { id: "params-reference", "aria-label": "compare with a parameter file" }, el("option", { value: "" }, "Compare with…"));
+    this.refSelect.addEventListener("change", () => this.onReference());
     this.fileInput = el("input", { type: "file", id: "params-file", accept: ".params,.txt,text/plain", hidden: true });
     this.fileInput.addEventListener("change", () => this.onFile());
     this.message = el("div", { id: "params-message", class: "params-message", role: "alert" });
@@ -87,6 +89,7 @@ export class ParamsView {
         this.search,
         el("button", { id: "params-refresh", onclick: () => this.load() }, "Refresh"),
         el("button", { id: "params-diff-file", onclick: () => this.fileInput.click() }, "Diff a .params file…"),
+        this.refSelect,
         this.fileInput,
         this.source,
         el("span", { id: "params-count", class: "muted small" }),
@@ -110,6 +113,9 @@ export class ParamsView {
       this.source.textContent = `metadata: ${data.metadata.source}`;
       this.source.title = data.metadata.note;
       this.source.dataset.source = data.metadata.source;
+      if (this.refSelect.options.length === 1) {
+        for (const v of data.references || []) this.refSelect.append(el("option", { value: v }, `${v}.params`));
+      }
       $("#params-count", this.host).textContent = `${data.count} parameters${data.reference ? ` · compared with ${data.reference}` : ""}`;
       this.render();
     } catch (err) {
@@ -202,6 +208,17 @@ export class ParamsView {
     } catch (err) {
       this.say(`${p.name} not set: ${reasonOf(err)}`);
       toast(`${p.name}: ${reasonOf(err)}`, "error", 6000);
+    }
+  }
+
+  async onReference() {
+    const vehicle = this.refSelect.value;
+    if (!vehicle) return;
+    try {
+      await paramsApi.reference(vehicle);
+      await this.load();
+    } catch (err) {
+      this.say(`compare with ${vehicle}: ${reasonOf(err)}`);
     }
   }
 
