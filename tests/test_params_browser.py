@@ -104,7 +104,9 @@ def test_search_edit_refuse_armed_and_diff_in_chromium(server: Server, tmp_path:
         assert "3.5 m/s" in page.inner_text("#params-diff tr[data-name='MPC_XY_CRUISE']")
         page.wait_for_selector("#params-groups tr.changed[data-name='MPC_XY_CRUISE']")
         assert "≠ file" in row.inner_text()
+        page.fill("#params-search", "")
         page.screenshot(path=str(tmp_path / "params.png"))
+        print(f"screenshot: {tmp_path / 'params.png'}")
         assert not errors, errors
         ctx.close()
 

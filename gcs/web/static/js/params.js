@@ -49,7 +49,7 @@ function fmt(value, p) {
   if (value === null || value === undefined) return "–";
   if (p.type === "INT32") {
     const label = (p.values || []).find((v) => v.value === value);
-    return label ? `${value} (${label.description})` : String(value);
+    return label && label.description !== String(value) ? `${value} (${label.description})` : String(value);
   }
   const dp = p.decimal_places ?? 4;
   return Number(value).toFixed(Math.min(dp, 7));
@@ -216,6 +216,7 @@ export class ParamsView {
     if (!vehicle) return;
     try {
       await paramsApi.reference(vehicle);
+      this.say("", "ok");
       await this.load();
     } catch (err) {
       this.say(`compare with ${vehicle}: ${reasonOf(err)}`);
@@ -234,6 +235,8 @@ export class ParamsView {
     try {
       const d = await paramsApi.diff(text, file.name);
       this.lastFile = { text, name: file.name };
+      this.refSelect.value = "";
+      this.say("", "ok");
       this.showDiff(d);
       await this.load();
     } catch (err) {
