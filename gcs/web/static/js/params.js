@@ -113,6 +113,11 @@ export class ParamsView {
       this.source.textContent = `metadata: ${data.metadata.source}`;
       this.source.title = data.metadata.note;
       this.source.dataset.source = data.metadata.source;
+      // The vehicle's metadata still downloading: look again shortly (values stay as read).
+      clearTimeout(this.retry);
+      if (data.metadata.source === "table" && /downloads/.test(data.metadata.note)) {
+        this.retry = setTimeout(() => this.load(), 3000);
+      }
       if (this.refSelect.options.length === 1) {
         for (const v of data.references || []) this.refSelect.append(el("option", { value: v }, `${v}.params`));
       }
