@@ -112,7 +112,7 @@ def test_diff_upload_verify_download(sim, tmp_path, capsys):
         assert got.type_of(name) is ptype
         assert values_equal(got.get(name), value, ptype), name
     code, dl = gcs(capsys, "params", "download", str(out), "--connect", sim.url)
-    assert code == 2 and "exists" in dl["error"]
+    assert code == 2 and "exists" in dl["problems"][0]["msg"] and dl["problems"][0]["loc"] == "file"
 
 
 def test_upload_reports_parameters_the_vehicle_lacks(sim, tmp_path, capsys):
@@ -161,7 +161,7 @@ def test_upload_refused_while_armed(sim, tmp_path, capsys):
     try:
         mavsdk, system = loop.run_until_complete(arm())
         code, up = gcs(capsys, "params", "upload", str(mod), "--connect", sim.url, "--apply")
-        assert code == 2 and up["armed"] is True and "armed" in up["error"]
+        assert code == 2 and up["armed"] is True and "armed" in up["problems"][0]["msg"]
         code, d = gcs(capsys, "params", "diff", "custom_hexa", "--connect", sim.url)
         assert code == 0 and d["clean"], "nothing may be written while armed"
         loop.run_until_complete(ActionAsync(system).disarm())
