@@ -70,6 +70,15 @@ def test_search_edit_refuse_armed_and_diff_in_chromium(server: Server, tmp_path:
         assert "MPC_XY_CRUISE = 4.50" in page.inner_text("#params-message")
         assert _value("MPC_XY_CRUISE", server) == pytest.approx(4.5)
 
+        # "Modified only" keeps what differs from the firmware default (QGC's filter).
+        page.fill("#params-search", "")
+        page.check("#params-modified")
+        shown = page.eval_on_selector_all("#params-groups tr[data-name]",
+                                          "rows => rows.map(r => r.dataset.name)")
+        listed = server.http.get("/api/params").json()["params"]
+        assert shown and set(shown) == {p["name"] for p in listed if p["non_default"]}
+        page.uncheck("#params-modified")
+
         # An enum shows its labels from the vehicle's metadata.
         page.fill("#params-search", "COM_OBL_RC_ACT")
         enum_row = page.locator("#params-groups tr[data-name='COM_OBL_RC_ACT']")

@@ -74,6 +74,8 @@ export class ParamsView {
   build() {
     this.search = el("input", { type: "search", id: "params-search", placeholder: "search name or description", "aria-label": "search parameters" });
     this.search.addEventListener("input", () => this.render());
+    this.modifiedOnly = el("input", { type: "checkbox", id: "params-modified" });
+    this.modifiedOnly.addEventListener("change", () => this.render());
     this.source = el("span", { id: "params-source", class: "pill" }, "metadata: –");
     this.refSelect = el("select", { id: "params-reference", "aria-label": "compare with a parameter file" }, el("option", { value: "" }, "Compare with…"));
     this.refSelect.addEventListener("change", () => this.onReference());
@@ -90,6 +92,7 @@ export class ParamsView {
         el("button", { id: "params-refresh", onclick: () => this.load() }, "Refresh"),
         el("button", { id: "params-diff-file", onclick: () => this.fileInput.click() }, "Diff a .params file…"),
         this.refSelect,
+        el("label", { class: "check small" }, this.modifiedOnly, " modified only"),
         this.fileInput,
         this.source,
         el("span", { id: "params-count", class: "muted small" }),
@@ -138,6 +141,7 @@ export class ParamsView {
     const groups = new Map();
     for (const p of this.rows) {
       if (!this.matches(p, q)) continue;
+      if (this.modifiedOnly.checked && !p.non_default && !p.changed_from_file) continue;
       if (!groups.has(p.group)) groups.set(p.group, []);
       groups.get(p.group).push(p);
     }
@@ -175,7 +179,7 @@ export class ParamsView {
       value,
       el("td", { class: "small" }, rangeText(p)),
       el("td", { class: "small" }, p.default === null ? "–" : fmt(p.default, p)),
-      el("td", { class: "small", title: p.long_desc || "" }, p.short_desc || (p.known ? "" : "unknown parameter (the metadata does not describe it)")),
+      el("td", { class: "small", title: [p.long_desc, ...(p.bitmask || []).map((b) => `bit ${b.index}: ${b.description}`)].filter(Boolean).join("\n") }, p.short_desc || (p.known ? "" : "unknown parameter (the metadata does not describe it)")),
       el("td", {}, el("button", { class: "small edit", onclick: () => this.edit(p, tr) }, "Edit")),
     );
     return tr;
@@ -191,7 +195,11 @@ export class ParamsView {
     }
     const save = el("button", { class: "primary small param-save", onclick: () => this.commit(p, input.value) }, "Set");
     const cancel = el("button", { class: "small", onclick: () => this.render() }, "Cancel");
-    cell.replaceChildren(input, save, cancel);
+    const reset =
+      p.default === null
+        ? null
+        : el("button", { class: "small param-default", title: `firmware default ${fmt(p.default, p)}`, onclick: () => (input.value = p.default) }, "Default");
+    cell.replaceChildren(input, save, cancel, ...(reset ? [reset] : []));
     input.focus();
   }
 
