@@ -60,8 +60,7 @@ def test_search_edit_refuse_armed_and_diff_in_chromium(server: Server, tmp_path:
         row.locator("input.param-input").fill("4.5")
         row.locator("button.param-save").click()
         page.locator("[role=dialog] button", has_text="Cancel").click()
-        assert server.http.get("/api/params").json()["params"][_index("MPC_XY_CRUISE", server)][
-            "value"] == pytest.approx(3.0)
+        assert _value("MPC_XY_CRUISE", server) == pytest.approx(3.0)
         row.locator("button.edit").click()
         row.locator("input.param-input").fill("4.5")
         row.locator("button.param-save").click()
@@ -85,7 +84,11 @@ def test_search_edit_refuse_armed_and_diff_in_chromium(server: Server, tmp_path:
         enum_row.wait_for()
         assert "5 (Hold mode)" in enum_row.inner_text()
 
-        # Armed: the server refuses and the page shows why.
+        # Armed: the server refuses and the page shows why. (PX4's no-takeoff auto-disarm,
+        # COM_DISARM_PRFLT, is switched off first through the same API, so a slow machine
+        # cannot disarm the vehicle between the arm and the refused edit.)
+        r = server.http.post("/api/params/set", json={"name": "COM_DISARM_PRFLT", "value": -1.0})
+        assert r.status_code == 200 and r.json()["param"]["value"] == -1.0
         r = server.http.post("/api/vehicle/arm")
         assert r.status_code == 200, r.text
         server.wait_for(lambda f: f["vehicle"] and f["vehicle"]["armed"], 10, "armed")
@@ -109,7 +112,9 @@ def test_search_edit_refuse_armed_and_diff_in_chromium(server: Server, tmp_path:
         # Diff an uploaded file: one change, marked on the list as changed from the file.
         page.set_input_files("#params-file", str(upload))
         page.wait_for_selector("#params-diff tr[data-name='MPC_XY_CRUISE'][data-status='changed']")
-        assert page.text_content("#params-diff h3") == "changed.params: 130 equal, 1 different"
+        # the two values changed on this vehicle: MPC_XY_CRUISE and COM_DISARM_PRFLT
+        assert page.text_content("#params-diff h3") == "changed.params: 129 equal, 2 different"
+        assert page.locator("#params-diff tr[data-status='changed']").count() == 2
         assert "3.5 m/s" in page.inner_text("#params-diff tr[data-name='MPC_XY_CRUISE']")
         page.wait_for_selector("#params-groups tr.changed[data-name='MPC_XY_CRUISE']")
         assert "≠ file" in row.inner_text()
@@ -118,11 +123,6 @@ def test_search_edit_refuse_armed_and_diff_in_chromium(server: Server, tmp_path:
         print(f"screenshot: {tmp_path / 'params.png'}")
         assert not errors, errors
         ctx.close()
-
-
-def _index(name: str, server: Server) -> int:
-    names = [p["name"] for p in server.http.get("/api/params").json()["params"]]
-    return names.index(name)
 
 
 def _value(name: str, server: Server) -> float:
