@@ -19,7 +19,8 @@ clock); telemetry is scheduled on the wall clock per link and message. Message t
 This module composes the rooms: ``links`` (transports), ``streams`` (schedules),
 ``telemetry`` (message builders), ``commands`` (COMMAND_LONG/INT + ACK), ``offboard``
 (setpoint messages), ``params``, ``missions``, ``ftp`` and ``log_handler`` (their protocols;
-``log_handler`` also writes the flights' ULogs into ``log_dir``).
+``log_handler`` also writes the flights' ULogs into ``log_dir``), and ``component_metadata``
+(COMPONENT_METADATA and the files it points at, served over ``ftp``).
 """
 
 from __future__ import annotations
@@ -35,6 +36,7 @@ from typing import Any
 
 from sim_bridge.autopilot import Autopilot, Severity
 from sim_bridge.mavlink.commands import CommandHandler
+from sim_bridge.mavlink.component_metadata import ComponentMetadataServer
 from sim_bridge.mavlink.config import BridgeConfig, BridgeConfigError, build_core, parse_serial
 from sim_bridge.mavlink.dialect import COMP_ID, mavlink
 from sim_bridge.mavlink.ftp import FtpServer
@@ -146,7 +148,9 @@ class MavlinkBridge:
         self.param_protocol = ParamProtocol(self.core, self.outbox)
         self.missions = MissionProtocol(self.autopilot, self.outbox,
                                         lambda: self.telemetry.build("MISSION_CURRENT"))
-        self.ftp = FtpServer()
+        self.component_metadata = ComponentMetadataServer(
+            self.core.params, self.telemetry.time_boot_ms, self.commands)
+        self.ftp = FtpServer(self.component_metadata.files)
         self.manual = ManualControlInput(self.autopilot)
         self.logs = LogHandler(self.core, self.autopilot, config.origin, log_dir)
         self._handler_table = self._build_handlers()
@@ -292,7 +296,7 @@ class MavlinkBridge:
             m.MAVLINK_MSG_ID_SETUP_SIGNING: self.signing.on_setup_signing,
         }
         for room in (self.commands, self.offboard, self.param_protocol, self.missions,
-                     self.ftp, self.manual, self.logs):
+                     self.ftp, self.manual, self.component_metadata, self.logs):
             table.update(room.handlers())
         return table
 
