@@ -105,7 +105,9 @@ async def test_a_flight_leaves_a_tlog_like_its_record_and_a_ulog_the_vehicle_ser
     gaps = sum((b - a) % 256 != 1 for a, b in zip(seqs, seqs[1:], strict=False))
     assert len(seqs) > 2000 and gaps == 0, (len(seqs), gaps)
     sent = json.loads(re.search(r"link api counters: (\{.*\})", sim.log_text()).group(1))
-    assert 0 <= sent["tx_messages"] - len(seqs) <= 10  # the launcher's readiness heartbeat
+    # the only ones missing were sent before the relay listened (the launcher's readiness
+    # check, then the gap until the relay bound the port): as many as the first seq (from 0)
+    assert (sent["tx_messages"] - len(seqs)) % 256 == seqs[0], (sent, len(seqs), seqs[0])
     check_ulog(got, lpn)
 
 
