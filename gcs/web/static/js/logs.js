@@ -21,21 +21,34 @@ function fileName(resp, fallback) {
   return m ? decodeURIComponent(m[1]) : fallback;
 }
 
-async function download(path, fallback, toast) {
-  const headers = {};
+function authorized(path) {
+  const headers = { Accept: "application/json" };
   const token = getToken();
   if (token) headers.Authorization = `Bearer ${token}`;
-  const resp = await fetch(path, { headers });
+  return fetch(path, { headers });
+}
+
+// The server's reason for a refused request: located problems, {reason}, or the status.
+async function reason(resp) {
+  try {
+    const d = (await resp.json()).detail;
+    if (Array.isArray(d)) return d.map((p) => `${(p.loc || []).join(".")}: ${p.msg}`).join("; ");
+    return d?.reason || (typeof d === "string" ? d : JSON.stringify(d));
+  } catch {
+    return `${resp.status}`;
+  }
+}
+
+async function getJSON(path) {
+  const resp = await authorized(path);
+  if (!resp.ok) throw new Error(await reason(resp));
+  return resp.json();
+}
+
+async function download(path, fallback, toast) {
+  const resp = await authorized(path);
   if (!resp.ok) {
-    let msg = `${resp.status}`;
-    try {
-      const body = await resp.json();
-      const d = body.detail;
-      msg = Array.isArray(d) ? d.map((p) => `${(p.loc || []).join(".")}: ${p.msg}`).join("; ") : d?.reason || JSON.stringify(d);
-    } catch {
-      // not JSON
-    }
-    toast(`download failed: ${msg}`, "error");
+    toast(`download failed: ${await reason(resp)}`, "error");
     return;
   }
   const blob = await resp.blob();
@@ -49,7 +62,7 @@ async function download(path, fallback, toast) {
   setTimeout(() => URL.revokeObjectURL(url), 10000);
 }
 
-export async function mount(panel, { api, toast, el }) {
+export async function mount(panel, { toast, el }) {
   const flightsBox = el("div", { id: "logs-flights" });
   const vehicleBox = el("div", { id: "logs-vehicle" }, el("p", { class: "muted" }, "not listed yet"));
   const refresh = el("button", { id: "logs-refresh", type: "button", onclick: () => loadFlights() }, "Refresh");
@@ -66,7 +79,7 @@ export async function mount(panel, { api, toast, el }) {
   async function loadFlights() {
     let body;
     try {
-      body = await api.request("GET", "/api/logs/flights");
+      body = await getJSON("/api/logs/flights");
     } catch (err) {
       flightsBox.replaceChildren(el("p", { class: "error" }, err.message));
       return;
@@ -120,7 +133,7 @@ export async function mount(panel, { api, toast, el }) {
     vehicleBox.replaceChildren(el("p", { class: "muted" }, "asking the vehicle..."));
     let body;
     try {
-      body = await api.request("GET", "/api/logs/vehicle");
+      body = await getJSON("/api/logs/vehicle");
     } catch (err) {
       vehicleBox.replaceChildren(el("p", { class: "error" }, err.message));
       return;
