@@ -127,16 +127,19 @@ def check_tlog_against_record(tmp_path: Path) -> list:
     assert nearest.max() < 2e-6, nearest.max()
     stamps = np.array([m._timestamp for m in lpn])
     assert np.all(np.diff(stamps) >= 0)
-    # GLOBAL_POSITION_INT is the same estimate about the origin: where it shares a boot-time
-    # millisecond with a LOCAL_POSITION_NED (one physics state) they agree to its 1e-7 deg
-    # (1.1 cm) and 1 mm quantisation
-    by_ms = {int(m.time_boot_ms): m for m in lpn}
-    pairs = [(g, by_ms[int(g.time_boot_ms)]) for g in msgs["GLOBAL_POSITION_INT"]
-             if int(g.time_boot_ms) in by_ms]
-    assert len(pairs) > 50
-    for g, m in pairs:
+    # GLOBAL_POSITION_INT is the same estimate about the origin: against LOCAL_POSITION_NED
+    # interpolated to its boot-time millisecond it agrees to its 1e-7 deg (1.1 cm) and 1 mm
+    # quantisation plus the interpolation's error over one 20-35 ms sample gap (at most
+    # v dt / 4 where the velocity changes at once: ~5 mm at touchdown); a wrong origin,
+    # altitude reference or axis would be off by metres
+    t = np.array([m.time_boot_ms for m in lpn], dtype=float)
+    gpis = [g for g in msgs["GLOBAL_POSITION_INT"] if t[0] <= g.time_boot_ms <= t[-1]]
+    assert len(gpis) > 100
+    for g in gpis:
         n, e, d = geodetic_to_ned(PX4_SITL_HOME, g.lat * 1e-7, g.lon * 1e-7, g.alt * 1e-3)
-        assert abs(n - m.x) < 0.015 and abs(e - m.y) < 0.015 and abs(d - m.z) < 0.002
+        ref = [np.interp(g.time_boot_ms, t, xyz[:, k]) for k in range(3)]
+        assert abs(n - ref[0]) < 0.02 and abs(e - ref[1]) < 0.02, (g, ref)
+        assert abs(d - ref[2]) < 0.01, (g, ref)
 
     # mavlogdump.py, pymavlink's own tool
     tool = Path(sys.executable).parent / "mavlogdump.py"
