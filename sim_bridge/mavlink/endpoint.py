@@ -18,8 +18,9 @@ clock); telemetry is scheduled on the wall clock per link and message. Message t
 
 This module composes the rooms: ``links`` (transports), ``streams`` (schedules),
 ``telemetry`` (message builders), ``commands`` (COMMAND_LONG/INT + ACK), ``offboard``
-(setpoint messages), ``params``, ``missions`` and ``ftp`` (their protocols), and
-``component_metadata`` (COMPONENT_METADATA and the files it points at, served over ``ftp``).
+(setpoint messages), ``params``, ``missions``, ``ftp`` and ``log_handler`` (their protocols;
+``log_handler`` also writes the flights' ULogs into ``log_dir``), and ``component_metadata``
+(COMPONENT_METADATA and the files it points at, served over ``ftp``).
 """
 
 from __future__ import annotations
@@ -40,6 +41,7 @@ from sim_bridge.mavlink.config import BridgeConfig, BridgeConfigError, build_cor
 from sim_bridge.mavlink.dialect import COMP_ID, mavlink
 from sim_bridge.mavlink.ftp import FtpServer
 from sim_bridge.mavlink.links import Link, Outbox, SerialLink, UdpLink
+from sim_bridge.mavlink.log_handler import LogHandler
 from sim_bridge.mavlink.manual_control import ManualControlInput
 from sim_bridge.mavlink.missions import MissionProtocol
 from sim_bridge.mavlink.offboard import OffboardDecoder
@@ -98,7 +100,7 @@ class MavlinkBridge:
     """
 
     def __init__(self, config: BridgeConfig, core: Any = None,
-                 clock: Callable[[], float] = time.monotonic):
+                 clock: Callable[[], float] = time.monotonic, log_dir: Any = None):
         self.config = config
         self.clock = clock
         self.core = core if core is not None else build_core(config)
@@ -150,6 +152,7 @@ class MavlinkBridge:
             self.core.params, self.telemetry.time_boot_ms, self.commands)
         self.ftp = FtpServer(self.component_metadata.files)
         self.manual = ManualControlInput(self.autopilot)
+        self.logs = LogHandler(self.core, self.autopilot, config.origin, log_dir)
         self._handler_table = self._build_handlers()
 
     @property
@@ -163,7 +166,9 @@ class MavlinkBridge:
         self._stopped = True
 
     def close(self) -> None:
-        """Close all transports."""
+        """Close all transports and the flight log."""
+        if hasattr(self, "logs"):
+            self.logs.close()
         for link in self.links:
             with contextlib.suppress(OSError):
                 link.close()
@@ -207,6 +212,7 @@ class MavlinkBridge:
             self._send_streams(link, now)
             self.param_protocol.service(link)
             self.missions.service(link, now)
+            self.logs.service(link)
         busy = time.perf_counter() - t0
         self.busy_s += busy
         self._load_window.append((now, busy))
@@ -233,6 +239,7 @@ class MavlinkBridge:
             core.step(TICK_STEPS)
             self.steps_run += TICK_STEPS
             self.autopilot.tick(now)
+            self.logs.tick(now)  # the flight's ULog, sampled on simulation time
         if self.steps_run == 0:
             self.autopilot.tick(now)
 
@@ -289,7 +296,7 @@ class MavlinkBridge:
             m.MAVLINK_MSG_ID_SETUP_SIGNING: self.signing.on_setup_signing,
         }
         for room in (self.commands, self.offboard, self.param_protocol, self.missions,
-                     self.ftp, self.manual, self.component_metadata):
+                     self.ftp, self.manual, self.component_metadata, self.logs):
             table.update(room.handlers())
         return table
 
