@@ -40,6 +40,40 @@ class Battery:
 
 
 @dataclass(frozen=True, slots=True)
+class GpsStatus:
+    """The GNSS receiver's state as GPS_RAW_INT reports it.
+
+    fix_type: MAVLink GPS_FIX_TYPE (0 no GPS, 1 no fix, 2 2D, 3 3D, 4 DGPS, 5 RTK float,
+    6 RTK fixed); satellites: visible satellites (None: unknown); hdop / vdop: dilution of
+    precision, dimensionless (GPS_RAW_INT eph / epv divided by 100; None: unknown).
+    """
+
+    fix_type: int = 0
+    satellites: int | None = None
+    hdop: float | None = None
+    vdop: float | None = None
+
+
+@dataclass(frozen=True, slots=True)
+class RadioStatus:
+    """A telemetry radio's own report (RADIO_STATUS, e.g. a SiK radio, sysid 51).
+
+    rssi / remrssi: local and remote signal strength, noise / remnoise: local and remote
+    noise, all in the radio's units (SiK: 0..255, about dBm = x / 1.9 - 127; 255 unknown);
+    rxerrors: receive errors; fixed: packets corrected by error correction; txbuf: free
+    transmit buffer [%].
+    """
+
+    rssi: int
+    remrssi: int
+    noise: int
+    remnoise: int
+    rxerrors: int = 0
+    fixed: int = 0
+    txbuf: int = 100
+
+
+@dataclass(frozen=True, slots=True)
 class StatusMessage:
     """One STATUSTEXT: arrival time [s, vehicle clock], severity name and text."""
 
@@ -62,6 +96,10 @@ class VehicleSnapshot:
     ``heartbeat_t_s`` / ``heartbeats``: arrival time and count of the HEARTBEATs from the
     autopilot itself (its sysid and compid; nothing else counts as life, RADIO_STATUS from
     the radio least of all). None / 0: the vehicle does not report them.
+    ``gps`` / ``gps_t_s``: the GNSS receiver (GPS_RAW_INT) and its arrival time.
+    ``radio`` / ``radio_t_s``: the last RADIO_STATUS of a telemetry radio (None: no radio).
+    ``origin_lla``: the local frame's geodetic origin (GPS_GLOBAL_ORIGIN, else home) as
+    (latitude [deg], longitude [deg], altitude AMSL [m]); None while unknown.
     """
 
     t_s: float
@@ -86,6 +124,11 @@ class VehicleSnapshot:
     status_texts: tuple[StatusMessage, ...] = ()
     heartbeat_t_s: float | None = None
     heartbeats: int = 0
+    gps: GpsStatus = field(default_factory=GpsStatus)
+    gps_t_s: float | None = None
+    radio: RadioStatus | None = None
+    radio_t_s: float | None = None
+    origin_lla: tuple[float, float, float] | None = None
 
     def position_age_s(self, now_s: float) -> float:
         """Seconds since the last position sample arrived (inf if none ever did)."""

@@ -4,6 +4,7 @@
     gcs serve --connect udpin://0.0.0.0:14540
     gcs serve                           # editor only, no vehicle
     gcs serve --connect udpin://127.0.0.1:14540 --signing-key link.key   # signed link
+    gcs serve --sim --tiles area.mbtiles        # offline map (or a z/x/y tile directory)
 
 Prints the address to open, with its access token (like Jupyter). Ctrl-C stops the server
 and, through the app's lifespan, the mission runner, the vehicle link and the simulator.
@@ -51,6 +52,15 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="Host header to accept besides the defaults (repeatable)")
     p.add_argument("--rate", type=float, default=50.0, metavar="HZ",
                    help="guidance loop rate (default 50 Hz; use 10 on a radio)")
+    tiles = p.add_mutually_exclusive_group()
+    tiles.add_argument("--tiles", type=Path, default=None, metavar="PATH",
+                       help="offline map tiles: a z/x/y directory ({z}/{x}/{y}.png) or an "
+                       "MBTiles file (default: the metre grid only)")
+    tiles.add_argument("--tile-url", default=None, metavar="TEMPLATE",
+                       help="a tile server instead, e.g. https://tiles.example/{z}/{x}/{y}.png "
+                       "(the page then loads images from that host)")
+    p.add_argument("--tile-attribution", default="", metavar="TEXT",
+                   help="attribution shown in the map corner (the tiles' licence may need it)")
     from gcs.offboard.signing_proxy import add_signing_argument
 
     add_signing_argument(p)
@@ -67,6 +77,26 @@ def _bind(host: str, port: int) -> socket.socket:
     return sock
 
 
+def _map_config(args: argparse.Namespace):  # -> (MapConfig | None, problem | None)
+    """The map's tiles from --tiles / --tile-url, or the reason they cannot be used."""
+    from gcs.web.tiles import MapConfig, TileSourceError, open_tiles
+
+    if args.tiles is not None:
+        try:
+            return MapConfig(source=open_tiles(args.tiles),
+                             attribution=args.tile_attribution), None
+        except TileSourceError as e:
+            return None, f"--tiles: {e}"
+    if args.tile_url is not None:
+        url = args.tile_url
+        if not url.startswith(("http://", "https://")) or not all(
+                k in url for k in ("{z}", "{x}", "{y}")):
+            return None, (f"--tile-url: {url!r} must be an http(s) URL with {{z}}, {{x}} "
+                          "and {y}")
+        return MapConfig(url_template=url, attribution=args.tile_attribution), None
+    return None, None
+
+
 def run_serve(args: argparse.Namespace) -> int:
     """Handler of `gcs serve`; returns the exit status."""
     import uvicorn
@@ -76,6 +106,10 @@ def run_serve(args: argparse.Namespace) -> int:
     from gcs.web.settings import WebSettings
 
     token = args.token or os.environ.get(TOKEN_ENV) or None
+    map_config, problem = _map_config(args)
+    if problem is not None:
+        sys.stderr.write(f"gcs serve: {problem}\n")
+        return 2
     signing_proxy = None
     if args.signing_key is not None:
         if not args.connect:
@@ -117,7 +151,7 @@ def run_serve(args: argparse.Namespace) -> int:
             where = ".".join(str(x) for x in err["loc"])
             sys.stderr.write(f"gcs serve: {where}: {err['msg']}\n")
         return 2
-    app = create_app(settings)
+    app = create_app(settings, map_config=map_config)
     config = uvicorn.Config(
         app,
         log_level="info" if args.verbose else "warning",

@@ -59,7 +59,7 @@ from contract.telemetry import (
     VehicleSnapshot,
     link_lost_refusal,
 )
-from gcs.offboard.snapshot_parts import snapshot_from_parts
+from gcs.offboard.snapshot_parts import gps_from_fields, radio_from_fields, snapshot_from_parts
 from gcs.offboard.vehicle import Clock, VehicleConnectError, VehicleError
 
 log = logging.getLogger(__name__)
@@ -217,6 +217,7 @@ class MavsdkVehicle:
         alt = _finite_or_none(o.altitude_m)
         if lat is not None and lon is not None and alt is not None:
             self._origin = GeodeticOrigin(lat, lon, alt)
+            self._state["origin_lla"] = (lat, lon, alt)
 
     async def _request_rates(self) -> None:
         if self.telemetry_rate_hz is None:
@@ -249,6 +250,8 @@ class MavsdkVehicle:
             ("connection", self._system.is_connected_state, self._on_connected),
             ("odometry", lambda: self._direct.subscribe_message("ODOMETRY"), self._on_odometry),
             ("heartbeat", lambda: self._direct.subscribe_message("HEARTBEAT"), self._on_heartbeat),
+            ("gps_raw", lambda: self._direct.subscribe_message("GPS_RAW_INT"), self._on_gps_raw),
+            ("radio", lambda: self._direct.subscribe_message("RADIO_STATUS"), self._on_radio),
         ]
         if self.truth:
             subs.append(("ground_truth", tel.subscribe_ground_truth, self._on_truth))
@@ -369,6 +372,7 @@ class MavsdkVehicle:
         # The local frame's origin: the sim and PX4 SITL put home at local (0, 0, 0).
         if self._origin is None:
             self._origin = GeodeticOrigin(lat, lon, alt)
+            self._state["origin_lla"] = (lat, lon, alt)
 
     def _on_truth(self, g: Any) -> None:
         if self._origin is None:
@@ -394,6 +398,16 @@ class MavsdkVehicle:
             return  # another component, a GCS or a radio: no sign of the autopilot's life
         self._state["heartbeat_t_s"] = self._now()
         self._state["heartbeats"] = self._state.get("heartbeats", 0) + 1
+
+    def _on_gps_raw(self, msg: Any) -> None:
+        if msg.system_id != self._autopilot_sysid:
+            return
+        self._state["gps"] = gps_from_fields(json.loads(msg.fields_json))
+        self._state["gps_t_s"] = self._now()
+
+    def _on_radio(self, msg: Any) -> None:  # from the radio itself (any sysid)
+        self._state["radio"] = radio_from_fields(json.loads(msg.fields_json))
+        self._state["radio_t_s"] = self._now()
 
     def _on_odometry(self, msg: Any) -> None:
         try:
@@ -468,6 +482,12 @@ class MavsdkVehicle:
             except MavsdkError as e:
                 log.warning("takeoff altitude %.2f m not accepted (%s); using default", alt_m, e)
         await self._command("takeoff", action.takeoff)
+
+    async def kill(self) -> None:
+        """Flight termination by emergency disarm: the motors stop now, in the air too
+        (MAVSDK Action.kill: MAV_CMD_COMPONENT_ARM_DISARM with PX4's force value 21196)."""
+        action = self._need(self._action, "kill")
+        await self._command("kill", action.kill)
 
     async def land(self) -> None:
         action = self._need(self._action, "land")

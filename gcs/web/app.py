@@ -25,33 +25,49 @@ from starlette.types import ASGIApp, Message, Receive, Scope, Send
 from gcs.web.body_limit import BodyLimit
 from gcs.web.flight import FlightService
 from gcs.web.problems import located_422
-from gcs.web.routers import field, health, missions, pages, telemetry, vehicle
+from gcs.web.routers import field, health, missions, pages, telemetry, tiles, vehicle
 from gcs.web.routers.pages import STATIC_DIR
 from gcs.web.settings import WebSettings
 from gcs.web.store import MissionStore
 from gcs.web.telemetry import TelemetryHub
+from gcs.web.tiles import MapConfig
 
 log = logging.getLogger(__name__)
 
 # Same-origin only: scripts, styles, fetches and the WebSocket ('self' covers ws:/wss: of
 # this host); no inline script, no frames, no third-party anything.
-CONTENT_SECURITY_POLICY = (
-    "default-src 'self'; script-src 'self'; style-src 'self'; img-src 'self' data: blob:; "
-    "connect-src 'self'; frame-ancestors 'none'; base-uri 'none'; form-action 'self'"
-)
-SECURITY_HEADERS = [
-    (b"content-security-policy", CONTENT_SECURITY_POLICY.encode()),
-    (b"x-content-type-options", b"nosniff"),
-    (b"referrer-policy", b"no-referrer"),
-    (b"x-frame-options", b"DENY"),
-]
+def content_security_policy(img_origin: str | None = None) -> str:
+    """The page's CSP; ``img_origin`` adds an external tile server to img-src (only when
+    `gcs serve --tile-url` names one)."""
+    img = "'self' data: blob:" + (f" {img_origin}" if img_origin else "")
+    return (
+        f"default-src 'self'; script-src 'self'; style-src 'self'; img-src {img}; "
+        "connect-src 'self'; frame-ancestors 'none'; base-uri 'none'; form-action 'self'"
+    )
+
+
+CONTENT_SECURITY_POLICY = content_security_policy()
+
+
+def security_headers(csp: str = CONTENT_SECURITY_POLICY) -> list[tuple[bytes, bytes]]:
+    """The headers every HTTP response carries."""
+    return [
+        (b"content-security-policy", csp.encode()),
+        (b"x-content-type-options", b"nosniff"),
+        (b"referrer-policy", b"no-referrer"),
+        (b"x-frame-options", b"DENY"),
+    ]
+
+
+SECURITY_HEADERS = security_headers()
 
 
 class SecurityHeaders:
-    """ASGI middleware adding SECURITY_HEADERS to every HTTP response."""
+    """ASGI middleware adding the security headers to every HTTP response."""
 
-    def __init__(self, app: ASGIApp) -> None:
+    def __init__(self, app: ASGIApp, headers: list[tuple[bytes, bytes]] | None = None) -> None:
         self.app = app
+        self.headers = headers or SECURITY_HEADERS
 
     async def __call__(self, scope: Scope, receive: Receive, send: Send) -> None:
         if scope["type"] != "http":
@@ -61,7 +77,7 @@ class SecurityHeaders:
         async def send_with_headers(message: Message) -> None:
             if message["type"] == "http.response.start":
                 message = {**message, "headers": [*message.get("headers", []),
-                                                  *SECURITY_HEADERS]}
+                                                  *self.headers]}
             await send(message)
 
         await self.app(scope, receive, send_with_headers)
@@ -78,10 +94,13 @@ def default_flight(settings: WebSettings) -> FlightService:
 
 
 def create_app(
-    settings: WebSettings | None = None, flight_factory: FlightFactory = default_flight
+    settings: WebSettings | None = None, flight_factory: FlightFactory = default_flight,
+    map_config: MapConfig | None = None,
 ) -> FastAPI:
-    """The web GCS app for `settings` (validated defaults when None)."""
+    """The web GCS app for `settings` (validated defaults when None); `map_config`: the
+    map's tiles (gcs.web.tiles; None: the metre grid only)."""
     settings = settings or WebSettings()
+    map_config = map_config or MapConfig()
 
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
@@ -113,12 +132,14 @@ def create_app(
     app.state.settings = settings
     app.state.store = MissionStore(settings.missions_dir)
     app.state.flight = None
+    app.state.map_config = map_config
     for router in (health.router, missions.router, field.router, vehicle.router,
-                   telemetry.router, pages.router):
+                   telemetry.router, tiles.router, pages.router):
         app.include_router(router)
     app.mount("/static", StaticFiles(directory=STATIC_DIR), name="static")
     app.add_middleware(BodyLimit, settings=settings)
-    app.add_middleware(SecurityHeaders)
+    app.add_middleware(SecurityHeaders,
+                       headers=security_headers(content_security_policy(map_config.img_origin())))
     app.add_middleware(TrustedHostMiddleware, allowed_hosts=settings.effective_allowed_hosts())
     app.add_exception_handler(RequestValidationError, located_422)
     _document_mission_schema(app)

@@ -19,10 +19,9 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import logging
-import math
 import time
 from collections.abc import Callable
-from dataclasses import replace
+from dataclasses import asdict, is_dataclass, replace
 from typing import Any
 
 from contract.modes import FlightMode
@@ -39,12 +38,15 @@ from gcs.offboard.runner import (
     RunnerPhase,
 )
 from gcs.offboard.vehicle import Vehicle, VehicleError
+from gcs.web.controls import controls
+from gcs.web.instruments import FlightTimer, vehicle_part
+from gcs.web.instruments import num as _num
+from gcs.web.instruments import vec as _vec
 from gcs.web.sim_child import SimChild
 
 log = logging.getLogger(__name__)
 
 STATUS_TEXTS_SENT = 8
-DIGITS = 4  # telemetry numbers are rounded to 0.1 mm / 0.1 mm/s / 0.1 mrad
 RETRY_CONNECT_S = 2.0
 LINK_CHECK_S = 1.0
 RECONNECT_AFTER_S = 6.0  # heartbeat missing this long with no mission: reopen the link
@@ -62,18 +64,13 @@ class CommandRefused(Exception):
         self.status_code = status_code
 
 
-def _vec(v: Any) -> list[float] | None:
-    if v is None:
-        return None
-    out = [round(float(x), DIGITS) for x in v]
-    return out if all(math.isfinite(x) for x in out) else None
-
-
-def _num(v: Any) -> float | None:
-    if v is None:
-        return None
-    f = float(v)
-    return round(f, DIGITS) if math.isfinite(f) else None
+def _plain(v: Any) -> Any:
+    """A runner status extra (a dict or a dataclass) as plain JSON data; None stays None."""
+    if v is None or isinstance(v, dict):
+        return v
+    if is_dataclass(v) and not isinstance(v, type):
+        return asdict(v)
+    return None
 
 
 class FlightService:
@@ -112,6 +109,7 @@ class FlightService:
         self.flights = 0
         self._preparing = False
         self.reconnects = 0
+        self._timer = FlightTimer()
 
     # -- lifetime ----------------------------------------------------------------------------
     @property
@@ -245,39 +243,16 @@ class FlightService:
                 "url": self.url,
                 "error": self.connect_error,
             },
-            "vehicle": self._vehicle_part(snap),
+            "vehicle": vehicle_part(
+                snap, self._timer.update(snap.t_s, snap.armed) if snap is not None else None),
             "guidance": self._guidance_part(),
             "status_texts": [
                 {"t_s": round(m.t_s, 3), "severity": m.severity, "text": m.text}
                 for m in (snap.status_texts[-STATUS_TEXTS_SENT:] if snap is not None else ())
             ],
         }
+        frame["controls"] = controls(frame["link"], frame["vehicle"], frame["guidance"])
         return frame
-
-    @staticmethod
-    def _vehicle_part(snap: VehicleSnapshot | None) -> dict[str, Any] | None:
-        if snap is None:
-            return None
-        h, b = snap.health, snap.battery
-        return {
-            "connected": snap.connected,
-            "pos_ned_m": _vec(snap.pos_ned_m),
-            "vel_ned_m_s": _vec(snap.vel_ned_m_s),
-            "position_age_s": _num(snap.position_age_s(snap.t_s)) if snap.pos_t_s else None,
-            "yaw_rad": _num(snap.yaw_rad),
-            "armed": snap.armed,
-            "mode": snap.flight_mode.label,
-            "landed_state": snap.landed_state.label,
-            "health": {
-                "local_position_ok": h.local_position_ok,
-                "global_position_ok": h.global_position_ok,
-                "home_position_ok": h.home_position_ok,
-                "armable": h.armable,
-                "sensors_ok": h.sensors_ok,
-            },
-            "battery": {"voltage_v": _num(b.voltage_v), "remaining_frac": _num(b.remaining_frac)},
-            "truth_pos_ned_m": _vec(snap.truth_pos_ned_m),
-        }
 
     def _guidance_part(self) -> dict[str, Any]:
         runner = self.runner
@@ -309,6 +284,7 @@ class FlightService:
             "setpoint_vel_ned_m_s": _vec(getattr(sp, "vel_ned_m_s", None)),
             "setpoint_pos_ned_m": _vec(getattr(sp, "pos_ned_m", None)),
             "summary": self.last_summary,
+            "travel_planner": _plain(getattr(st, "travel_planner", None)),
         }
 
     # -- commands ----------------------------------------------------------------------------
@@ -334,6 +310,17 @@ class FlightService:
         """Take off to altitude_m [m above home] (done when telemetry shows it taking off)."""
         return await self._vehicle_command("takeoff", lambda v: v.takeoff(altitude_m),
                                            taking_off, "taking off")
+
+    async def kill(self) -> str:
+        """Flight termination: stop the motors now, in the air too (emergency disarm).
+        Sent at once, before anything else; a running mission then ends by itself (the
+        guidance loop's mode guard sees the disarm and stops streaming, commanding nothing).
+        Done when telemetry shows the vehicle disarmed."""
+        vehicle = self._require_vehicle("kill")
+        if not callable(getattr(vehicle, "kill", None)):
+            raise CommandRefused("kill", "this vehicle link has no emergency disarm")
+        return await self._vehicle_command("kill", lambda v: v.kill(),
+                                           lambda s: not s.armed, "disarmed")
 
     async def _abort(self, command: str, runner_call: str, vehicle_call: str) -> str:
         if self.mission_active and self.runner is not None:

@@ -1,13 +1,15 @@
 """Vehicle state and commands: arm, takeoff, mission start/pause/resume/reverse/speed, hold,
-land, RTL. Refusals are 409 with `{"command", "reason"}`; no vehicle is 503."""
+land, RTL, kill (flight termination). Refusals are 409 with `{"command", "reason"}`; no
+vehicle is 503."""
 
 from __future__ import annotations
 
 import asyncio
 from collections.abc import Awaitable
-from typing import Any
+from typing import Any, Literal
 
 from fastapi import APIRouter, HTTPException, status
+from pydantic import BaseModel, ConfigDict
 
 from gcs.mission.input_limits import input_limit_problems
 from gcs.web.deps import FlightDep, SettingsDep, StoreDep, TelemetryAccess, TokenRequired
@@ -169,3 +171,19 @@ async def land(flight: FlightDep) -> CommandResult:
              dependencies=[TokenRequired], summary="Return to launch (ends a running mission)")
 async def rtl(flight: FlightDep) -> CommandResult:
     return await _run("rtl", flight.rtl())
+
+
+class KillRequest(BaseModel):
+    """Flight termination needs the word: ``{"confirm": "kill"}`` (the page sends it after a
+    hold-to-confirm), so no stray POST stops the motors in the air."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    confirm: Literal["kill"]
+
+
+@router.post("/kill", response_model=CommandResult, responses=REFUSED,
+             dependencies=[TokenRequired],
+             summary="Flight termination: emergency disarm, the motors stop (in the air too)")
+async def kill(flight: FlightDep, body: KillRequest) -> CommandResult:
+    return await _run("kill", flight.kill())
