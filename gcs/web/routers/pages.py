@@ -8,6 +8,9 @@ from fastapi import APIRouter
 from fastapi.responses import FileResponse
 
 STATIC_DIR = Path(__file__).resolve().parent.parent / "static"
+OPTIONAL_MODULES = ("logs", "params")
+"""Page modules main.js loads when present (static/js/<name>.js): the Logs and Parameters
+views, each exporting ``mount(panel, ctx)``."""
 
 router = APIRouter(include_in_schema=False)
 
@@ -25,3 +28,9 @@ def docs() -> FileResponse:
 @router.get("/favicon.ico")
 def favicon() -> FileResponse:
     return FileResponse(STATIC_DIR / "favicon.svg", media_type="image/svg+xml")
+
+
+@router.get("/api/ui/modules")
+def ui_modules() -> dict[str, list[str]]:
+    """Which optional page modules this server has (no 404 probing from the page)."""
+    return {"modules": [m for m in OPTIONAL_MODULES if (STATIC_DIR / "js" / f"{m}.js").is_file()]}

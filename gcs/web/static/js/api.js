@@ -93,6 +93,9 @@ export const api = {
   vehicleState: () => request("GET", "/api/vehicle/state"),
   flownMission: () => request("GET", "/api/vehicle/mission"),
   command: (name, body) => request("POST", `/api/vehicle/${name}`, { body: body ?? {} }),
+  mapConfig: () => request("GET", "/api/map/config"),
+  uiModules: () => request("GET", "/api/ui/modules"),
+  request,
 };
 
 // Telemetry stream with automatic reconnect. onMessage(msg) per frame; onState("open"|"closed").

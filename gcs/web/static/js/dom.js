@@ -23,14 +23,14 @@ export function $(selector, root = document) {
 
 // A labelled number input; onChange(value) fires with a finite number (or null when blank
 // and `allowBlank`).
-export function numberField(label, value, onChange, { step = 0.1, min, max, allowBlank = false, name } = {}) {
+export function numberField(label, value, onChange, { step = 0.1, min, max, allowBlank = false, name, digits = 4 } = {}) {
   const input = el("input", {
     type: "number",
     step,
     min,
     max,
     name,
-    value: value === null || value === undefined ? "" : +(+value).toFixed(4),
+    value: value === null || value === undefined ? "" : +(+value).toFixed(digits),
     placeholder: allowBlank ? "default" : undefined,
   });
   input.addEventListener("change", () => {

@@ -5,7 +5,7 @@
 // that is what people think in; everything stored is NED.
 
 import { api, ApiError } from "./api.js";
-import { $, confirmDialog, download, el, numberField, selectField, toast } from "./dom.js";
+import { $, confirmDialog, download, el, toast } from "./dom.js";
 import {
   bearingDeg,
   circlePoint,
@@ -15,21 +15,16 @@ import {
   samePoint,
   samplePath,
   segmentEnd,
-  segmentLength,
   segmentStart,
 } from "./geometry.js";
+import { EditorDrawing } from "./editor_draw.js";
+import { EditorPanel } from "./editor_panel.js";
+import { TOOLS } from "./editor_shared.js";
+
+export { TOOLS };
 
 const DEG = Math.PI / 180;
 const HIT_PX = 9;
-const COLORS = ["#4fc3f7", "#81c784", "#ba68c8", "#ffb74d", "#4db6ac", "#f06292", "#aed581"];
-export const TOOLS = {
-  select: { key: "v", label: "Select", hint: "click to select, drag points to move" },
-  line: { key: "l", label: "Line", hint: "click the start, then each end (chains from the last end)" },
-  circle: { key: "c", label: "Circle", hint: "click the centre, then a point on the circle" },
-  hover: { key: "h", label: "Hover", hint: "click where to hover" },
-  obstacle: { key: "o", label: "Obstacle", hint: "click the centre, then the radius" },
-  fence: { key: "g", label: "Geofence", hint: "click corners; click the first one or press Enter to close" },
-};
 
 export function emptyMission(name = "new mission") {
   return {
@@ -465,7 +460,10 @@ export class Editor {
     for (const o of this.mission.obstacles || []) {
       if (o.type === "cylinder") pts.push([o.center[0] + o.radius, o.center[1] + o.radius], [o.center[0] - o.radius, o.center[1] - o.radius]);
     }
-    for (const p of this.mission.geofence?.polygon || []) pts.push(p);
+    const fence = this.mission.geofence;
+    for (const p of fence?.polygon || []) pts.push(p);
+    // The geofence is always in view: its circle around home too.
+    if (fence?.max_horizontal_m) pts.push([fence.max_horizontal_m, fence.max_horizontal_m], [-fence.max_horizontal_m, -fence.max_horizontal_m]);
     const b = { nMin: Infinity, nMax: -Infinity, eMin: Infinity, eMax: -Infinity };
     for (const p of pts) {
       b.nMin = Math.min(b.nMin, p[0]);
@@ -557,439 +555,6 @@ export class Editor {
     }
   }
 
-  // --- drawing --------------------------------------------------------------------------
-  draw(ctx, view) {
-    const m = this.mission;
-    this.drawFence(ctx, view, m.geofence);
-    (m.obstacles || []).forEach((o, i) => this.drawObstacle(ctx, view, o, i));
-    m.segments.forEach((s, i) => this.drawSegment(ctx, view, s, i));
-    this.drawPending(ctx, view);
-    if (this.selection && !this.readOnly) {
-      for (const h of this.handlesOf(this.selection.kind, this.selection.index)) {
-        const [x, y] = view.worldToScreen(h.p);
-        ctx.fillStyle = "#ffffff";
-        ctx.strokeStyle = "#10161d";
-        ctx.lineWidth = 2;
-        ctx.beginPath();
-        ctx.arc(x, y, 5.5, 0, 2 * Math.PI);
-        ctx.fill();
-        ctx.stroke();
-      }
-    }
-  }
-
-  segmentColor(i) {
-    if (this.problemsFor("segment", i).length) return "#ef5350";
-    return COLORS[i % COLORS.length];
-  }
-
-  drawSegment(ctx, view, s, i) {
-    const selected = this.selection?.kind === "segment" && this.selection.index === i;
-    const color = this.segmentColor(i);
-    const pts = samplePath(s, 2 / view.pxPerM).map((p) => view.worldToScreen(p));
-    ctx.strokeStyle = color;
-    ctx.fillStyle = color;
-    ctx.lineWidth = selected ? 4 : 2.5;
-    if (s.type === "hover") {
-      const [x, y] = pts[0];
-      ctx.beginPath();
-      ctx.arc(x, y, 9, 0, 2 * Math.PI);
-      ctx.stroke();
-      ctx.beginPath();
-      ctx.moveTo(x, y);
-      ctx.lineTo(x, y - 6);
-      ctx.moveTo(x, y);
-      ctx.lineTo(x + 4, y + 2);
-      ctx.stroke();
-      ctx.font = "11px system-ui, sans-serif";
-      ctx.fillText(`${s.duration_s}s`, x + 12, y - 8);
-    } else {
-      ctx.beginPath();
-      pts.forEach(([x, y], k) => (k ? ctx.lineTo(x, y) : ctx.moveTo(x, y)));
-      ctx.stroke();
-      this.drawArrows(ctx, pts);
-      if (s.type === "circle") {
-        const [cx, cy] = view.worldToScreen(s.center);
-        ctx.lineWidth = 1.5;
-        ctx.beginPath();
-        ctx.moveTo(cx - 5, cy);
-        ctx.lineTo(cx + 5, cy);
-        ctx.moveTo(cx, cy - 5);
-        ctx.lineTo(cx, cy + 5);
-        ctx.stroke();
-      }
-    }
-    // Index label at the segment's start.
-    const [lx, ly] = view.worldToScreen(segmentStart(s));
-    ctx.font = "bold 11px system-ui, sans-serif";
-    ctx.fillStyle = color;
-    if (s.type !== "hover") ctx.fillText(String(i + 1), lx + 6, ly + 14);
-  }
-
-  drawArrows(ctx, pts) {
-    let acc = 0;
-    for (let k = 1; k < pts.length; k++) {
-      const [x0, y0] = pts[k - 1];
-      const [x1, y1] = pts[k];
-      const len = Math.hypot(x1 - x0, y1 - y0);
-      acc += len;
-      if (acc < 70 || len < 1e-6) continue;
-      acc = 0;
-      const ux = (x1 - x0) / len;
-      const uy = (y1 - y0) / len;
-      ctx.beginPath();
-      ctx.moveTo(x1, y1);
-      ctx.lineTo(x1 - 9 * ux - 5 * uy, y1 - 9 * uy + 5 * ux);
-      ctx.lineTo(x1 - 9 * ux + 5 * uy, y1 - 9 * uy - 5 * ux);
-      ctx.closePath();
-      ctx.fill();
-    }
-    if (pts.length >= 2 && pts.length < 4) {
-      const [x0, y0] = pts[0];
-      const [x1, y1] = pts[pts.length - 1];
-      const len = Math.hypot(x1 - x0, y1 - y0);
-      if (len > 30) {
-        const mx = (x0 + x1) / 2;
-        const my = (y0 + y1) / 2;
-        const ux = (x1 - x0) / len;
-        const uy = (y1 - y0) / len;
-        ctx.beginPath();
-        ctx.moveTo(mx + 6 * ux, my + 6 * uy);
-        ctx.lineTo(mx - 6 * ux - 5 * uy, my - 6 * uy + 5 * ux);
-        ctx.lineTo(mx - 6 * ux + 5 * uy, my - 6 * uy - 5 * ux);
-        ctx.closePath();
-        ctx.fill();
-      }
-    }
-  }
-
-  drawObstacle(ctx, view, o, i) {
-    const selected = this.selection?.kind === "obstacle" && this.selection.index === i;
-    const bad = this.problemsFor("obstacle", i).length > 0;
-    ctx.strokeStyle = bad ? "#ef5350" : "#e57373";
-    ctx.fillStyle = "rgba(229,115,115,0.22)";
-    ctx.lineWidth = selected ? 3 : 1.5;
-    ctx.beginPath();
-    if (o.type === "cylinder") {
-      const [x, y] = view.worldToScreen(o.center);
-      ctx.arc(x, y, o.radius * view.pxPerM, 0, 2 * Math.PI);
-    } else if (o.type === "box") {
-      const [x0, y0] = view.worldToScreen([o.max[0], o.min[1]]);
-      const [x1, y1] = view.worldToScreen([o.min[0], o.max[1]]);
-      ctx.rect(x0, y0, x1 - x0, y1 - y0);
-    }
-    ctx.fill();
-    ctx.stroke();
-  }
-
-  drawFence(ctx, view, fence) {
-    if (!fence) return;
-    const selected = this.selection?.kind === "fence";
-    const bad = this.problemsFor("fence", 0).length > 0;
-    ctx.strokeStyle = bad ? "#ef5350" : "#ffd54f";
-    ctx.lineWidth = selected ? 2.5 : 1.5;
-    ctx.setLineDash([8, 6]);
-    const [hx, hy] = view.worldToScreen([0, 0]);
-    ctx.beginPath();
-    ctx.arc(hx, hy, fence.max_horizontal_m * view.pxPerM, 0, 2 * Math.PI);
-    ctx.stroke();
-    if (fence.polygon?.length) {
-      ctx.fillStyle = "rgba(255,213,79,0.05)";
-      ctx.beginPath();
-      fence.polygon.forEach((p, k) => {
-        const [x, y] = view.worldToScreen(p);
-        if (k) ctx.lineTo(x, y);
-        else ctx.moveTo(x, y);
-      });
-      ctx.closePath();
-      ctx.fill();
-      ctx.stroke();
-    }
-    ctx.setLineDash([]);
-  }
-
-  drawPending(ctx, view) {
-    const p = this.pending;
-    const cur = view.cursorWorld;
-    ctx.strokeStyle = "#ffffff";
-    ctx.fillStyle = "#ffffff";
-    ctx.lineWidth = 1.5;
-    ctx.setLineDash([5, 4]);
-    if (this.tool === "line" && cur) {
-      const from = this.chainPoint() ?? p?.points[0];
-      if (from) {
-        const [x0, y0] = view.worldToScreen(from);
-        const [x1, y1] = view.worldToScreen(cur);
-        ctx.beginPath();
-        ctx.moveTo(x0, y0);
-        ctx.lineTo(x1, y1);
-        ctx.stroke();
-        ctx.setLineDash([]);
-        ctx.font = "12px system-ui, sans-serif";
-        ctx.fillText(`${dist2d(from, cur).toFixed(2)} m`, x1 + 10, y1 - 10);
-      }
-    }
-    if (p && (p.kind === "circle" || p.kind === "obstacle") && cur) {
-      const c = p.points[0];
-      const [cx, cy] = view.worldToScreen(c);
-      const r = dist2d(c, cur);
-      ctx.beginPath();
-      ctx.arc(cx, cy, r * view.pxPerM, 0, 2 * Math.PI);
-      ctx.stroke();
-      ctx.setLineDash([]);
-      ctx.fillText(`r ${r.toFixed(2)} m`, cx + 8, cy - 8);
-    }
-    if (p?.kind === "fence") {
-      ctx.strokeStyle = "#ffd54f";
-      ctx.beginPath();
-      const pts = cur ? [...p.points, cur] : p.points;
-      pts.forEach((q, k) => {
-        const [x, y] = view.worldToScreen(q);
-        if (k) ctx.lineTo(x, y);
-        else ctx.moveTo(x, y);
-      });
-      ctx.stroke();
-    }
-    if (p?.points?.[0]) {
-      const [x, y] = view.worldToScreen(p.points[0]);
-      ctx.setLineDash([]);
-      ctx.beginPath();
-      ctx.arc(x, y, 4, 0, 2 * Math.PI);
-      ctx.fill();
-    }
-    ctx.setLineDash([]);
-  }
-
-  drawQuiver(ctx, view) {
-    const q = this.quiver;
-    if (!this.showQuiver || !q) return;
-    let vmax = 1e-9;
-    for (let k = 0; k < q.north_m.length; k++) vmax = Math.max(vmax, Math.hypot(q.vel_north_m_s[k], q.vel_east_m_s[k]));
-    const spacingPx = Math.max(8, view.pxPerM * Math.abs((q.east_m[1] ?? q.east_m[0] + 1) - q.east_m[0] || 1));
-    const scale = (0.85 * Math.min(spacingPx, 40)) / vmax;
-    ctx.strokeStyle = "rgba(144,202,249,0.75)";
-    ctx.fillStyle = "rgba(144,202,249,0.75)";
-    ctx.lineWidth = 1.2;
-    for (let k = 0; k < q.north_m.length; k++) {
-      const [x, y] = view.worldToScreen([q.north_m[k], q.east_m[k]]);
-      const dx = q.vel_east_m_s[k] * scale;
-      const dy = -q.vel_north_m_s[k] * scale;
-      const len = Math.hypot(dx, dy);
-      if (len < 0.5) continue;
-      ctx.beginPath();
-      ctx.moveTo(x, y);
-      ctx.lineTo(x + dx, y + dy);
-      ctx.stroke();
-      const ux = dx / len;
-      const uy = dy / len;
-      const h = Math.min(5, len * 0.4);
-      ctx.beginPath();
-      ctx.moveTo(x + dx, y + dy);
-      ctx.lineTo(x + dx - h * ux - 0.6 * h * uy, y + dy - h * uy + 0.6 * h * ux);
-      ctx.lineTo(x + dx - h * ux + 0.6 * h * uy, y + dy - h * uy - 0.6 * h * ux);
-      ctx.closePath();
-      ctx.fill();
-    }
-  }
-
-  // --- side panel ---------------------------------------------------------------------
-  renderPanel() {
-    const toolBox = $("#tools", this.panel);
-    toolBox.replaceChildren(
-      ...Object.entries(TOOLS).map(([name, t]) =>
-        el(
-          "button",
-          {
-            class: name === this.tool ? "tool active" : "tool",
-            id: `tool-${name}`,
-            title: `${t.label} (${t.key.toUpperCase()}): ${t.hint}`,
-            disabled: this.readOnly && name !== "select",
-            onclick: () => this.setTool(name),
-          },
-          t.label,
-          el("kbd", {}, t.key.toUpperCase()),
-        ),
-      ),
-    );
-    $("#tool-hint", this.panel).textContent = TOOLS[this.tool].hint;
-    this.renderOptions();
-    this.renderMissionFields();
-    this.renderList();
-    this.renderProps();
-    this.renderStatus();
-  }
-
-  renderOptions() {
-    const o = this.opts;
-    const box = $("#tool-options", this.panel);
-    const fields = [numberField("New alt ↑ m", o.altM, (v) => (o.altM = v), { step: 0.1, name: "opt-alt" })];
-    if (this.tool === "circle") {
-      fields.push(
-        numberField("Turns", o.turns, (v) => (o.turns = v > 0 ? v : 1), { step: 0.25, min: 0.05, name: "opt-turns" }),
-        selectField("Direction", o.direction, [["cw", "clockwise"], ["ccw", "counter-clockwise"]], (v) => (o.direction = v), { name: "opt-direction" }),
-      );
-    }
-    if (this.tool === "hover") fields.push(numberField("Hover s", o.hoverS, (v) => (o.hoverS = Math.max(0, v)), { step: 1, min: 0, name: "opt-hover" }));
-    if (this.tool === "obstacle") fields.push(numberField("Height m", o.obstacleHeightM, (v) => (o.obstacleHeightM = Math.max(0.1, v)), { step: 0.5, name: "opt-height" }));
-    box.replaceChildren(...fields);
-  }
-
-  renderMissionFields() {
-    const m = this.mission;
-    const box = $("#mission-fields", this.panel);
-    const name = el("input", { type: "text", value: m.name, name: "mission-name", disabled: this.readOnly });
-    name.addEventListener("change", () => this.edit((mm) => (mm.name = name.value.trim() || "mission")));
-    const d = m.defaults || {};
-    const setDefault = (k) => (v) => this.edit((mm) => (mm.defaults = { ...(mm.defaults || {}), [k]: v }));
-    box.replaceChildren(
-      el("label", { class: "field wide" }, el("span", {}, "Name"), name),
-      numberField("Speed m/s", d.speed ?? 0.2, setDefault("speed"), { step: 0.05, min: 0, name: "def-speed" }),
-      numberField("Conv. m/s", d.convergence_speed ?? 0.2, setDefault("convergence_speed"), { step: 0.05, min: 0, name: "def-conv" }),
-      numberField("k_f 1/m", d.k_f ?? 8, setDefault("k_f"), { step: 0.5, min: 0, name: "def-kf" }),
-      selectField("Finish", m.finish || "land", [["land", "land"], ["hold", "hold"]], (v) => this.edit((mm) => (mm.finish = v)), { name: "def-finish" }),
-    );
-    $("#mission-id", this.panel).textContent = this.missionId ? `${this.missionId}${this.dirty ? " (modified)" : ""}` : "not saved";
-  }
-
-  describe(s) {
-    const f = (v) => (+v).toFixed(2);
-    if (s.type === "line") return `line ${segmentLength(s).toFixed(2)} m → (${f(s.end[0])}, ${f(s.end[1])})`;
-    if (s.type === "circle") return `circle r ${f(s.radius)} m, ${s.turns ?? (s.arc_deg ?? 360) / 360} turn ${s.direction}`;
-    if (s.type === "hover") return `hover ${s.duration_s} s`;
-    return s.type;
-  }
-
-  renderList() {
-    const list = $("#segment-list", this.panel);
-    const items = this.mission.segments.map((s, i) => {
-      const probs = this.problemsFor("segment", i);
-      const selected = this.selection?.kind === "segment" && this.selection.index === i;
-      return el(
-        "li",
-        {
-          class: `${selected ? "selected" : ""} ${probs.length ? "bad" : ""}`,
-          dataset: { index: i },
-          onclick: () => {
-            this.selection = { kind: "segment", index: i };
-            this.renderPanel();
-            this.map.render();
-          },
-        },
-        el("span", { class: "swatch", dataset: { color: i % COLORS.length } }),
-        el("span", { class: "desc" }, `${i + 1}. ${this.describe(s)}`),
-        probs.map((p) => el("div", { class: "problem" }, `${p.location || (p.loc || []).slice(1).join(".")}: ${p.msg}`)),
-      );
-    });
-    list.replaceChildren(...items);
-    if (!items.length) list.append(el("li", { class: "empty" }, "No segments yet: pick Line (L) and click on the map."));
-  }
-
-  renderProps() {
-    const box = $("#props", this.panel);
-    const s = this.selection;
-    if (!s) {
-      box.replaceChildren(el("p", { class: "muted" }, "Nothing selected."));
-      return;
-    }
-    const m = this.mission;
-    const ro = this.readOnly;
-    const set = (fn) => (v) => this.edit(() => fn(v));
-    const pointFields = (label, obj, key) => [
-      numberField(`${label} N m`, obj[key][0], set((v) => (obj[key] = [v, obj[key][1], obj[key][2]])), { name: `${key}-n` }),
-      numberField(`${label} E m`, obj[key][1], set((v) => (obj[key] = [obj[key][0], v, obj[key][2]])), { name: `${key}-e` }),
-      numberField(`${label} alt ↑ m`, -obj[key][2], set((v) => (obj[key] = [obj[key][0], obj[key][1], -v])), { name: `${key}-alt` }),
-    ];
-    const fields = [];
-    let title = "";
-    if (s.kind === "segment") {
-      const seg = m.segments[s.index];
-      title = `Segment ${s.index + 1}: ${seg.type}`;
-      if (seg.type === "line") fields.push(...pointFields("Start", seg, "start"), ...pointFields("End", seg, "end"));
-      if (seg.type === "circle") {
-        fields.push(
-          ...pointFields("Centre", seg, "center"),
-          numberField("Radius m", seg.radius, set((v) => (seg.radius = v)), { min: 0, name: "radius" }),
-          numberField("Start bearing °", seg.start_bearing_deg ?? 0, set((v) => (seg.start_bearing_deg = v)), { step: 1, name: "bearing" }),
-          numberField("Turns", seg.turns ?? (seg.arc_deg ?? 360) / 360, set((v) => { seg.turns = v; delete seg.arc_deg; }), { step: 0.25, min: 0, name: "turns" }),
-          selectField("Direction", seg.direction || "cw", [["cw", "clockwise"], ["ccw", "counter-clockwise"]], set((v) => (seg.direction = v)), { name: "direction" }),
-        );
-      }
-      if (seg.type === "hover") {
-        fields.push(...pointFields("Pos", seg, "position"), numberField("Duration s", seg.duration_s, set((v) => (seg.duration_s = v)), { step: 1, min: 0, name: "duration" }));
-      }
-      if (seg.type !== "hover") {
-        fields.push(numberField("Speed m/s", seg.speed ?? null, set((v) => (v === null ? delete seg.speed : (seg.speed = v))), { step: 0.05, allowBlank: true, name: "seg-speed" }));
-      }
-      const probs = this.problemsFor("segment", s.index);
-      fields.push(...probs.map((p) => el("div", { class: "problem wide" }, `${p.location}: ${p.msg}`)));
-      fields.push(
-        el(
-          "div",
-          { class: "row wide" },
-          el("button", { onclick: () => this.move(-1), disabled: ro, title: "Move up ([)" }, "↑ Up"),
-          el("button", { onclick: () => this.move(1), disabled: ro, title: "Move down (])" }, "↓ Down"),
-          el("button", { class: "danger", onclick: () => this.deleteSelection(), disabled: ro, title: "Delete (Del)" }, "Delete"),
-        ),
-      );
-    } else if (s.kind === "obstacle") {
-      const o = m.obstacles[s.index];
-      title = `Obstacle ${s.index + 1}: ${o.type}`;
-      if (o.type === "cylinder") {
-        fields.push(
-          numberField("Centre N m", o.center[0], set((v) => (o.center = [v, o.center[1]])), { name: "ob-n" }),
-          numberField("Centre E m", o.center[1], set((v) => (o.center = [o.center[0], v])), { name: "ob-e" }),
-          numberField("Radius m", o.radius, set((v) => (o.radius = v)), { name: "ob-r" }),
-          numberField("Height m", o.height, set((v) => (o.height = v)), { name: "ob-h" }),
-        );
-      } else {
-        fields.push(el("p", { class: "muted wide" }, `box ${JSON.stringify(o.min)} → ${JSON.stringify(o.max)}`));
-      }
-      fields.push(el("div", { class: "row wide" }, el("button", { class: "danger", onclick: () => this.deleteSelection(), disabled: ro }, "Delete")));
-    } else if (s.kind === "fence") {
-      const f = m.geofence;
-      title = "Geofence";
-      fields.push(
-        numberField("Max dist m", f.max_horizontal_m, set((v) => (f.max_horizontal_m = v)), { step: 1, name: "gf-h" }),
-        numberField("Max alt m", f.max_altitude_m, set((v) => (f.max_altitude_m = v)), { step: 0.5, name: "gf-max" }),
-        numberField("Min alt m", f.min_altitude_m ?? 0, set((v) => (f.min_altitude_m = v)), { step: 0.5, name: "gf-min" }),
-        el("p", { class: "muted wide" }, f.polygon ? `polygon with ${f.polygon.length} corners` : "no polygon (circle around home only)"),
-        el(
-          "div",
-          { class: "row wide" },
-          f.polygon ? el("button", { onclick: () => this.edit((mm) => delete mm.geofence.polygon), disabled: ro }, "Remove polygon") : null,
-          el("button", { class: "danger", onclick: () => this.deleteSelection(), disabled: ro }, "Delete fence"),
-        ),
-      );
-      fields.push(...this.problemsFor("fence", 0).map((p) => el("div", { class: "problem wide" }, `${p.location}: ${p.msg}`)));
-    }
-    box.replaceChildren(el("h3", {}, title), el("div", { class: "grid" }, fields));
-  }
-
-  renderStatus() {
-    const box = $("#validation", this.panel);
-    if (!box) return;
-    const general = this.problems.filter((p) => {
-      const loc = (p.loc || []).filter((x) => x !== "body");
-      return !["segments", "obstacles", "geofence"].includes(loc[0]);
-    });
-    if (this.validSummary) {
-      const len = this.mission.segments.reduce((a, s) => a + segmentLength(s), 0);
-      box.className = "status ok";
-      box.textContent = `✓ valid: ${this.mission.segments.length} segments, ${len.toFixed(1)} m of path`;
-    } else if (this.problems.length) {
-      box.className = "status bad";
-      box.replaceChildren(
-        el("strong", {}, `✗ ${this.problems.length} problem${this.problems.length > 1 ? "s" : ""}`),
-        ...general.map((p) => el("div", { class: "problem" }, `${p.location || "mission"}: ${p.msg}`)),
-      );
-    } else {
-      box.className = "status";
-      box.textContent = "Draw a path to validate it.";
-    }
-    const idBox = $("#mission-id", this.panel);
-    if (idBox) idBox.textContent = this.missionId ? `${this.missionId}${this.dirty ? " (modified)" : ""}` : "not saved";
-  }
-
   // --- server actions -------------------------------------------------------------------
   async save() {
     try {
@@ -1068,5 +633,12 @@ export class Editor {
     } catch (err) {
       toast(`export: ${err.message}`, "error", 8000);
     }
+  }
+}
+
+// The drawing and the side panel live in their own modules, as methods of the same editor.
+for (const part of [EditorDrawing, EditorPanel]) {
+  for (const name of Object.getOwnPropertyNames(part.prototype)) {
+    if (name !== "constructor") Editor.prototype[name] = part.prototype[name];
   }
 }

@@ -1,9 +1,16 @@
 // The fly view: live telemetry on the map (vehicle, trails, x*, setpoint), link and
-// pre-flight state, the command buttons, segment progress and the strip chart.
+// pre-flight state, the command buttons (enabled only when the vehicle can take them: the
+// frame's `controls`, gcs/web/controls.py, with the reason on hover), the kill switch behind
+// a hold-to-confirm, instruments (instruments.js), segment progress, the strip chart and the
+// after-flight summary (summary.js).
 
 import { api, openTelemetry } from "./api.js";
 import { $, confirmDialog, el, toast } from "./dom.js";
+import { Instruments } from "./instruments.js";
 import { StripChart } from "./plot.js";
+import { renderSummary } from "./summary.js";
+
+const KILL_HOLD_MS = 1500;
 
 const TRAIL_S = 120;
 const TRUTH_DIFFERS_M = 0.05;
@@ -38,8 +45,66 @@ export class FlyView {
       { key: "xtrack", label: "cross-track", unit: "cm", color: "#ffb74d", minSpan: 0.05, scale: 100, digits: 1 },
       { key: "alt", label: "altitude", unit: "m", color: "#4fc3f7", minSpan: 0.5, digits: 2 },
     ]);
+    this.instruments = new Instruments(panel);
+    this.flightDistanceM = null; // along the estimate, while a mission flies
+    this.lastFlightPos = null;
     this.buildButtons();
+    this.buildKill();
     this.stream = null;
+  }
+
+  // The kill switch: press and hold KILL_HOLD_MS (the bar fills); releasing early cancels.
+  buildKill() {
+    const button = $("#cmd-kill", this.panel);
+    const bar = $("#kill-progress", this.panel);
+    if (!button) return;
+    let timer = null;
+    let t0 = 0;
+    const stop = () => {
+      clearInterval(timer);
+      timer = null;
+      bar.value = 0;
+      button.classList.remove("holding");
+    };
+    button.addEventListener("pointerdown", (ev) => {
+      if (button.disabled || timer) return;
+      ev.preventDefault();
+      t0 = performance.now();
+      button.classList.add("holding");
+      timer = setInterval(async () => {
+        const held = performance.now() - t0;
+        bar.value = Math.min(1000, (held / KILL_HOLD_MS) * 1000);
+        if (held < KILL_HOLD_MS) return;
+        stop();
+        try {
+          const res = await api.command("kill", { confirm: "kill" });
+          toast(`KILL: ${res.message || "motors stopped"}`, "ok", 8000);
+        } catch (err) {
+          toast(`kill refused: ${err.message}`, "error", 8000);
+        }
+      }, 50);
+    });
+    for (const evName of ["pointerup", "pointerleave", "pointercancel"]) button.addEventListener(evName, stop);
+  }
+
+  // Enable each command button only when the vehicle can take it; the reason goes on hover.
+  applyControls(controls) {
+    if (!controls || document.body.dataset.readonly === "true") return;
+    const chosen = $("#fly-mission", this.panel)?.value;
+    for (const [name, c] of Object.entries(controls)) {
+      const button = $(`#cmd-${name.replace("/", "-")}`, this.panel);
+      if (!button) continue;
+      let reason = c.enabled ? null : c.reason;
+      if (!reason && name === "mission/start" && !chosen) reason = "choose a stored mission to fly";
+      button.disabled = !!reason;
+      button.title = reason ? `${COMMANDS[name]?.[0] ?? name}: ${reason}` : COMMANDS[name]?.[0] ?? name;
+      button.dataset.reason = reason || "";
+    }
+    const speed = $("#cmd-speed-set", this.panel);
+    if (speed && controls["mission/speed"]) {
+      speed.disabled = !controls["mission/speed"].enabled;
+      speed.title = controls["mission/speed"].reason || "set the travel speed";
+    }
   }
 
   start() {
@@ -92,6 +157,11 @@ export class FlyView {
 
   async command(name, question, body) {
     const label = COMMANDS[name]?.[0] ?? name;
+    const button = $(`#cmd-${name.replace("/", "-")}`, this.panel);
+    if (button?.disabled) {
+      toast(`${label}: ${button.dataset.reason || "not possible now"}`, "error");
+      return;
+    }
     if (name === "takeoff") body = { altitude_m: Number($("#takeoff-alt", this.panel).value) || 1.5 };
     if (name === "mission/start") {
       const id = $("#fly-mission", this.panel).value;
@@ -100,7 +170,9 @@ export class FlyView {
         return;
       }
       body = { mission_id: id };
-      question = `Start flying “${id}”?`;
+      const start = this.editor.missionId === id ? this.editor.mission.segments[0] : null;
+      const alt = start ? -(start.start ?? start.center ?? start.position ?? [0, 0, 0])[2] : null;
+      question = `Start flying “${id}”?${alt !== null && Number.isFinite(alt) && !this.last?.vehicle?.armed ? ` It takes off to the path's start altitude (${alt.toFixed(2)} m), not the take-off field.` : ""}`;
     }
     if (question && !(await confirmDialog(question, { okText: label }))) return;
     try {
@@ -132,6 +204,16 @@ export class FlyView {
     const g = msg.guidance || {};
     if (g.flight && g.flight !== this.shownFlight) this.showFlownMission(g.flight);
     const t = msg.t_s ?? performance.now() / 1000;
+    if (g.active && v.pos_ned_m) {
+      if (this.flightDistanceM === null || this.distanceFlight !== g.flight) {
+        this.flightDistanceM = 0;
+        this.distanceFlight = g.flight;
+        this.lastFlightPos = null;
+      }
+      const q = this.lastFlightPos;
+      if (q) this.flightDistanceM += Math.hypot(v.pos_ned_m[0] - q[0], v.pos_ned_m[1] - q[1], v.pos_ned_m[2] - q[2]);
+      this.lastFlightPos = v.pos_ned_m;
+    }
     if (v.pos_ned_m) {
       const truth = v.truth_pos_ned_m || null;
       this.trail.push({ t, est: v.pos_ned_m, truth });
@@ -142,7 +224,24 @@ export class FlyView {
       this.chart.push(t, { xtrack: g.cross_track_m, alt: -v.pos_ned_m[2] });
     }
     this.renderState(msg);
+    this.applyControls(msg.controls);
+    this.instruments.update(msg);
+    renderSummary($("#summary", this.panel), g.active ? null : g.summary, this.distanceFlight === g.flight ? this.flightDistanceM : null, g.mission);
+    this.renderTravelPlanner(g.travel_planner);
     this.map.render();
+  }
+
+  // The runner's travel planner status (gcs.offboard), when it reports one.
+  renderTravelPlanner(tp) {
+    const node = $("#g-travel", this.panel);
+    if (!node) return;
+    node.hidden = !tp;
+    if (!tp) return;
+    const parts = [tp.state];
+    if (tp.clearance_m !== null && tp.clearance_m !== undefined) parts.push(`clearance ${tp.clearance_m.toFixed(2)} m`);
+    if (tp.waiting_s) parts.push(`waiting ${tp.waiting_s.toFixed(1)} s`);
+    if (tp.message) parts.push(tp.message);
+    $("#g-travel-text", this.panel).textContent = parts.join(" · ");
   }
 
   renderState(msg) {

@@ -5,11 +5,23 @@ import { $, el, toast } from "./dom.js";
 import { Editor, TOOLS } from "./editor.js";
 import { FlyView } from "./fly.js";
 import { MapView } from "./map.js";
+import { ProfileView } from "./profile.js";
+import { TileLayer } from "./tiles.js";
 
 const map = new MapView($("#map"));
 const editor = new Editor(map, $("#plan-panel"));
 const fly = new FlyView(map, $("#fly-panel"), editor);
+const profile = new ProfileView($("#profile"), editor);
+editor.onMissionChange = () => {
+  profile.render();
+  updateOrigin();
+};
 map.layers = [editor.quiverLayer, editor.layer, fly.layer];
+const onFrame = fly.onTelemetry.bind(fly);
+fly.onTelemetry = (msg) => {
+  onFrame(msg);
+  updateOrigin();
+};
 map.handler = editor;
 map.onViewChange = debounce(() => editor.showQuiver && editor.refreshQuiver(), 200);
 let view = "plan";
@@ -22,11 +34,57 @@ function debounce(fn, ms) {
   };
 }
 
+// The map's geodetic origin: the vehicle's (GPS_GLOBAL_ORIGIN / home) while flying or when
+// the mission names none; the mission's home (a .plan's planned home, or the one chosen in
+// the panel) while planning.
+function updateOrigin() {
+  const vehicle = fly.last?.vehicle?.origin || null;
+  const home = editor.mission.home || null;
+  if (view === "plan" && home) map.setOrigin(home, "mission");
+  else if (vehicle) map.setOrigin(vehicle, "vehicle");
+  else map.setOrigin(home, home ? "mission" : null);
+  const note = $("#origin-note");
+  if (note) note.textContent = map.origin ? `map origin: ${map.originSource}` : "no geodetic origin: metres only";
+}
+
+async function loadMap() {
+  try {
+    const config = await api.mapConfig();
+    if (config.tiles !== "none") map.tiles = new TileLayer(config, () => map.render());
+    map.render();
+  } catch {
+    // no tiles: the metre grid
+  }
+}
+
+// Logs and Parameters are their own modules (static/js/logs.js, params.js, added by their
+// owners); each exports mount(panel, ctx) and is loaded only when the server has it.
+async function loadOptionalModules() {
+  let modules = [];
+  try {
+    modules = (await api.uiModules()).modules;
+  } catch {
+    return;
+  }
+  for (const name of modules) {
+    try {
+      const mod = await import(`./${name}.js`);
+      const mount = mod.mount || mod.default;
+      const panel = $(`#${name}-panel`);
+      if (typeof mount === "function") await mount(panel, { api, toast, el, $, map, editor, fly });
+      const tab = $(`#tab-${name}`);
+      tab.hidden = false;
+      tab.addEventListener("click", () => setView(name));
+    } catch (err) {
+      toast(`${name} view: ${err.message}`, "error");
+    }
+  }
+}
+
 function setView(name) {
   view = name;
   document.body.dataset.view = name;
-  $("#tab-plan").classList.toggle("active", name === "plan");
-  $("#tab-fly").classList.toggle("active", name === "fly");
+  for (const tab of ["plan", "fly", "logs", "params"]) $(`#tab-${tab}`)?.classList.toggle("active", name === tab);
   editor.readOnly = name === "fly";
   if (name === "fly") {
     editor.setTool("select");
@@ -35,6 +93,7 @@ function setView(name) {
     if (editor.mission.segments.length) editor.fitToMission();
   }
   editor.renderPanel();
+  updateOrigin();
   map.render();
 }
 
@@ -152,6 +211,8 @@ function onKey(ev) {
   if (ctrl || ev.altKey) return;
   if (key === "1") return setView("plan");
   if (key === "2") return setView("fly");
+  if (key === "3" && !$("#tab-logs").hidden) return setView("logs");
+  if (key === "4" && !$("#tab-params").hidden) return setView("params");
   if (key === "?") return toggleHelp();
   if (key === "+" || key === "=") return map.zoom(1.25);
   if (key === "-") return map.zoom(0.8);
@@ -173,12 +234,15 @@ function onKey(ev) {
     if (key === "p") return fly.command("mission/pause", null);
     if (key === "r") return fly.command("mission/resume", null);
     if (key === "h") return fly.command("hold", null);
+    if (key === "l") return fly.command("land", "Land here now?");
   }
 }
 
 async function boot() {
+  loadMap();
   if (!(await checkToken())) return;
   fly.start();
+  loadOptionalModules();
   editor.refreshMissionList($("#load-select"));
 }
 
@@ -189,4 +253,4 @@ editor.fitToMission();
 boot();
 
 // Handles for the browser tests and the console (no globals are needed by the app itself).
-window.gcs = { map, editor, fly, setView };
+window.gcs = { map, editor, fly, profile, setView };

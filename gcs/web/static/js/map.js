@@ -1,9 +1,15 @@
 // A local-metres map on a canvas: north up, east right, home at the origin.
 //
+// With a geodetic origin (`origin`: the vehicle's GPS_GLOBAL_ORIGIN / home, or the mission's
+// home while planning) the cursor also shows latitude/longitude, and with a tile source
+// (`tiles`, tiles.js: `gcs serve --tiles`) a map is drawn under the grid.
+//
 // World coordinates are [north_m, east_m]. The view keeps the world point shown at the
 // canvas centre and a scale in CSS pixels per metre. Layers draw themselves with the view's
 // transforms; the active tool (a "handler") gets pointer events first, and whatever it does
 // not consume pans (drag) and zooms (wheel, pinch, +/-).
+
+import { formatLatLon, nedToGeodetic } from "./geodetic.js";
 
 const NICE_STEPS = [1, 2, 5];
 
@@ -34,6 +40,9 @@ export class MapView {
     this.handler = null;
     this.onViewChange = null;
     this.cursorWorld = null;
+    this.origin = null; // {lat_deg, lon_deg, alt_m} at local (0, 0, 0), or null
+    this.originSource = null; // "vehicle" | "mission" | null
+    this.tiles = null; // a TileLayer, or null (metre grid only)
     this._pending = false;
     this._pointers = new Map();
     this._pan = null;
@@ -136,7 +145,15 @@ export class MapView {
     ctx.clearRect(0, 0, this.widthPx, this.heightPx);
     ctx.fillStyle = "#10161d";
     ctx.fillRect(0, 0, this.widthPx, this.heightPx);
+    if (this.tiles && this.origin) {
+      ctx.save();
+      this.tiles.draw(ctx, this, this.origin);
+      ctx.restore();
+    }
+    ctx.save();
+    if (this.tiles?.drawn) ctx.globalAlpha = 0.45; // the grid over a map: visible, not loud
     this._drawGrid(ctx);
+    ctx.restore();
     this._drawHome(ctx);
     for (const layer of this.layers) {
       ctx.save();
@@ -146,6 +163,18 @@ export class MapView {
     this._drawScaleBar(ctx);
     this._drawNorthArrow(ctx);
     this._drawCursor(ctx);
+    this.tiles?.drawAttribution(ctx, this);
+  }
+
+  setOrigin(origin, source) {
+    const same = JSON.stringify(origin) === JSON.stringify(this.origin);
+    this.origin = origin || null;
+    this.originSource = origin ? source : null;
+    if (!same) this.render();
+  }
+
+  latLonOf(n, e) {
+    return this.origin ? nedToGeodetic(this.origin, n, e, 0) : null;
   }
 
   _drawGrid(ctx) {
@@ -235,7 +264,8 @@ export class MapView {
   _drawCursor(ctx) {
     if (!this.cursorWorld) return;
     const [n, e] = this.cursorWorld;
-    const text = `N ${n.toFixed(2)}  E ${e.toFixed(2)} m`;
+    const ll = this.latLonOf(n, e);
+    const text = `N ${n.toFixed(2)}  E ${e.toFixed(2)} m${ll ? `  ·  ${formatLatLon(ll[0], ll[1])}` : ""}`;
     ctx.font = "12px ui-monospace, monospace";
     const w = ctx.measureText(text).width;
     ctx.fillStyle = "rgba(16,22,29,0.75)";
