@@ -14,7 +14,15 @@ faults, scheduled commands; or the scenario's explicit ``disturbance``) anchors 
 * max_reference_gap_m: the largest distance between the vehicle and the point its controller
   steered to (trajectory setpoint, or path-following reference point x*);
 * min_clearance_m: the smallest distance from the vehicle's collision sphere to an obstacle
-  over the whole recorded flight (negative: inside); collisions come from the simulator.
+  over the whole recorded flight (negative: inside); collisions come from the simulator;
+* max_altitude_error_m: the largest vertical distance between the vehicle (truth) and its
+  closest point on the path, in the metrics window; max_altitude_m: the highest altitude
+  (up, above home) over the whole recorded flight;
+* fence_breaches: how many times the vehicle (truth) left the mission's geofence over the
+  whole recorded flight (above max_altitude_m, beyond max_horizontal_m from home, outside the
+  polygon; below min_altitude_m only in the metrics window, take-off and landing cross it),
+  with fence_breach_max_m (how far beyond, [m]) and fence_breach_first (time and kind). A
+  breach fails the run unless the scenario expects one (an expectation on fence_breaches).
 """
 
 from __future__ import annotations
@@ -78,6 +86,66 @@ def clearance_m(obstacles: Sequence[Any], points_ned_m: np.ndarray, radius_m: fl
     return best - radius_m, names
 
 
+def altitude_error_m(path: CompiledPath, points_ned_m: np.ndarray) -> np.ndarray:
+    """Signed vertical error [m, up-positive: above the path] of each point (N, 3) against
+    its closest point on the path (min distance over segments); NaN rows stay NaN."""
+    pts = np.asarray(points_ned_m, dtype=float).reshape(-1, 3)
+    out = np.full(len(pts), np.nan)
+    ok = np.all(np.isfinite(pts), axis=1)
+    if not ok.any():
+        return out
+    best = np.full(int(ok.sum()), np.inf)
+    dz = np.zeros(int(ok.sum()))
+    for seg in path.segments:
+        c = seg.closest_batch(pts[ok])
+        closer = c.distance_m < best
+        best = np.where(closer, c.distance_m, best)
+        dz = np.where(closer, c.x_star[:, 2] - pts[ok][:, 2], dz)  # down of x* minus down of p
+    out[ok] = dz
+    return out
+
+
+def _outside_polygon_m(poly: Sequence[Sequence[float]], n: float, e: float) -> float:
+    """Distance [m] from (n, e) to the polygon's boundary when outside it, else 0."""
+    inside = False
+    best = math.inf
+    k = len(poly)
+    for i in range(k):
+        (n0, e0), (n1, e1) = poly[i][:2], poly[(i + 1) % k][:2]
+        if (e0 > e) != (e1 > e) and n < n0 + (e - e0) * (n1 - n0) / (e1 - e0):
+            inside = not inside
+        dn, de = n1 - n0, e1 - e0
+        t = ((n - n0) * dn + (e - e0) * de) / (dn * dn + de * de) if dn or de else 0.0
+        t = min(1.0, max(0.0, t))
+        best = min(best, math.hypot(n - (n0 + t * dn), e - (e0 + t * de)))
+    return 0.0 if inside else best
+
+
+def fence_excess_m(fence: Any, points_ned_m: np.ndarray, floor_rows: np.ndarray
+                   ) -> tuple[np.ndarray, list[str]]:
+    """(how far beyond the geofence [m] each point is, 0 inside; the kind of the worst
+    excess per point: 'ceiling' | 'floor' | 'distance' | 'polygon' | ''). The floor counts
+    only where ``floor_rows`` is True."""
+    pts = np.asarray(points_ned_m, dtype=float).reshape(-1, 3)
+    excess = np.zeros(len(pts))
+    kinds = [""] * len(pts)
+    for i, p in enumerate(pts):
+        if not np.all(np.isfinite(p)):
+            continue
+        alt = -float(p[2])
+        cands = [(alt - fence.max_altitude_m, "ceiling"),
+                 (math.hypot(p[0], p[1]) - fence.max_horizontal_m, "distance")]
+        if floor_rows[i]:
+            cands.append((fence.min_altitude_m - alt, "floor"))
+        if fence.polygon:
+            cands.append((_outside_polygon_m(fence.polygon, float(p[0]), float(p[1])),
+                          "polygon"))
+        worst, kind = max(cands)
+        if worst > 0.0:
+            excess[i], kinds[i] = worst, kind
+    return excess, kinds
+
+
 def reconverge_index(t_s: np.ndarray, xte_m: np.ndarray, t_ref_s: float, threshold_m: float,
                      settle_s: float) -> int | None:
     """First row at or after t_ref_s from which xte stays below threshold_m for settle_s
@@ -107,6 +175,8 @@ class RunContext:
     disturbance_s: tuple[float, float] | None
     threshold_m: float = 0.1
     settle_s: float = 2.0
+    geofence: Any = None
+    """The mission's gcs.mission Geofence (None: no fence, no breach metrics)."""
 
 
 def _r(x: float | None, nd: int = 4) -> float | None:
@@ -180,6 +250,22 @@ def compute_metrics(trace: Trace, ctx: RunContext) -> dict[str, Any]:
     out["final_position_ned_m"] = None if final is None else [_r(v, 3) for v in final]
     out["final_position_error_m"] = None if final is None else _r(
         float(np.linalg.norm(final - np.asarray(ctx.path.end_point))))
+    alt_err = altitude_error_m(ctx.path, trace.truth_ned_m)[win]
+    alt_err = alt_err[np.isfinite(alt_err)]
+    out["max_altitude_error_m"] = _r(float(np.max(np.abs(alt_err)))) if len(alt_err) else None
+    ups = -trace.truth_ned_m[:, 2] if len(t) else np.zeros(0)
+    ups = ups[np.isfinite(ups)]
+    out["max_altitude_m"] = _r(float(ups.max())) if len(ups) else None
+    if ctx.geofence is not None and len(t):
+        excess, kinds = fence_excess_m(ctx.geofence, trace.truth_ned_m, win)
+        outside = excess > 0.0
+        starts = np.flatnonzero(outside & ~np.concatenate([[False], outside[:-1]]))
+        out["fence_breaches"] = len(starts)
+        out["fence_breach_max_m"] = _r(float(excess.max())) if outside.any() else 0.0
+        out["fence_breach_first"] = None if not len(starts) else {
+            "t_s": _r(float(t[starts[0]]), 3), "kind": kinds[int(starts[0])]}
+    else:
+        out["fence_breaches"] = None
     out["completed"] = bool(trace.completed)
     out["estimate_resets"] = sum(1 for e in trace.events if e.kind == "estimate-reset")
     out["reacquisitions"] = sum(1 for e in trace.events if e.kind == "reacquire")
@@ -205,10 +291,21 @@ class Check:
                 "passed": self.passed}
 
 
+FENCE_RULE = "fence_breaches <= 0 (a geofence breach fails the run unless expected)"
+
+
 def check_expectations(expectations: Sequence[Expectation], metrics: dict[str, Any]
                        ) -> list[Check]:
-    """Each expectation checked against ``metrics`` (a missing/None value fails)."""
+    """Each expectation checked against ``metrics`` (a missing/None value fails), plus the
+    implicit fence rule: with a geofence, a breach fails the run unless an expectation names
+    ``fence_breaches`` (then that expectation decides)."""
     checks = []
+    if metrics.get("fence_breaches") is not None and not any(
+            e.metric == "fence_breaches" for e in expectations):
+        n = metrics["fence_breaches"]
+        checks.append(Check("fence_breaches", FENCE_RULE,
+                            {"breaches": n, "max_m": metrics.get("fence_breach_max_m"),
+                             "first": metrics.get("fence_breach_first")}, n == 0))
     for e in expectations:
         req = e.describe()
         if e.kind == "bool":

@@ -51,6 +51,10 @@ NUMERIC_METRICS = (
     "reacquisitions",
     "final_position_error_m",
     "follow_s",
+    "max_altitude_error_m",
+    "max_altitude_m",
+    "fence_breaches",
+    "fence_breach_max_m",
 )
 SPECIAL_EXPECTATIONS = ("final_position_ned_m", "collision_with")
 EXPECTATION_KEYS = BOOL_METRICS + NUMERIC_METRICS + SPECIAL_EXPECTATIONS

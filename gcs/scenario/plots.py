@@ -4,10 +4,13 @@
   path (truth, orange), the estimate where it differs from the truth (green, dashed),
   obstacles (grey), and the point the controller steered to (trajectory setpoint or
   path-following reference point, red) at the start and the end of the disturbance, with its
-  track during the disturbance; a collision is a red cross.
+  track during the disturbance; a collision is a red cross; under it, the altitude panel.
 * ``time_series``: the cross-track error D(t) against truth with the disturbance shaded, the
-  wind, the estimate error, and (when the schedule changes the speed, Fig. 5.2) the position
-  along the path with eta_trav.
+  wind, the estimate error, (when the schedule changes the speed, Fig. 5.2) the position
+  along the path with eta_trav, and the altitude panel.
+* The altitude panel (every figure): the vehicle's altitude (truth, up, above home) and the
+  path's altitude at its closest point over time, with the geofence's ceiling and floor
+  (red dashed) and any breach marked; its title gives the max altitude error.
 * ``top_view_gif``: the top view animated (Pillow writer, small).
 
 Axes: east to the right, north up, metres. Every function writes one file and returns its
@@ -30,7 +33,11 @@ from matplotlib.animation import FuncAnimation, PillowWriter  # noqa: E402
 from matplotlib.patches import Circle, Rectangle  # noqa: E402
 
 from gcs.mission.geometry import CompiledPath  # noqa: E402
-from gcs.scenario.metrics import along_track_m, path_distance_m  # noqa: E402
+from gcs.scenario.metrics import (  # noqa: E402
+    along_track_m,
+    altitude_error_m,
+    path_distance_m,
+)
 from gcs.scenario.trace import Trace  # noqa: E402
 
 C_PATH = "#1f77b4"
@@ -114,11 +121,41 @@ def _verdict(metrics: dict[str, Any]) -> str:
     return ", ".join(parts)
 
 
+def altitude_panel(ax: Any, path: CompiledPath, trace: Trace, metrics: dict[str, Any],
+                   fence: Any = None) -> None:
+    """Altitude over time: truth, the path's altitude at the closest point, the fence."""
+    t = trace.t_s
+    alt = -trace.truth_ned_m[:, 2]
+    path_alt = alt - altitude_error_m(path, trace.truth_ned_m)
+    ax.plot(t, path_alt, color=C_PATH, lw=1.2, label="path (closest point)")
+    ax.plot(t, alt, color=C_TRUTH, lw=1.4, label="altitude (truth)")
+    if fence is not None:
+        for v, lab in ((fence.max_altitude_m, "fence ceiling"),
+                       (fence.min_altitude_m, "fence floor")):
+            ax.axhline(v, color="red", lw=1.0, ls="--", label=lab)
+    first = metrics.get("fence_breach_first")
+    if first:
+        ax.axvline(first["t_s"], color="red", lw=1.5,
+                   label=f"fence breach ({first['kind']})")
+    err = metrics.get("max_altitude_error_m")
+    top = metrics.get("max_altitude_m")
+    bits = [f"max altitude error {err:.2f} m" if err is not None else None,
+            f"highest {top:.2f} m" if top is not None else None,
+            f"{metrics['fence_breaches']} fence breach(es)"
+            if metrics.get("fence_breaches") else None]
+    ax.set_title(", ".join(b for b in bits if b), fontsize=8)
+    ax.set_ylabel("altitude [m]")
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc="upper right", fontsize=6, framealpha=0.85, ncol=2)
+
+
 def top_view(path_file: str | Path, title: str, controller: str, path: CompiledPath,
              obstacles: tuple[Any, ...], trace: Trace, metrics: dict[str, Any],
-             labels: tuple[str, str] = ("disturbance starts", "disturbance ends")) -> Path:
+             labels: tuple[str, str] = ("disturbance starts", "disturbance ends"),
+             fence: Any = None) -> Path:
     """Write the top-view PNG of one run (see the module docstring)."""
-    fig, ax = plt.subplots(figsize=(6.4, 7.8), dpi=110, layout="constrained")
+    fig, (ax, ax_alt) = plt.subplots(2, 1, figsize=(6.4, 9.6), dpi=110, layout="constrained",
+                                     height_ratios=(4.3, 1.0))
     fig.get_layout_engine().set(h_pad=0.12)
     poly = path.polyline(0.05)
     pe, pn = _ne(poly)
@@ -169,7 +206,11 @@ def top_view(path_file: str | Path, title: str, controller: str, path: CompiledP
     fig.suptitle(f"{title}\n{CONTROLLER_LABELS.get(controller, controller)}\n"
                  f"{_verdict(metrics)}", fontsize=9)
     handles, names = ax.get_legend_handles_labels()
-    fig.legend(handles, names, loc="outside lower center", ncol=2, fontsize=7, framealpha=0.9)
+    ax.legend(handles, names, loc="upper center", bbox_to_anchor=(0.5, -0.09), ncol=2,
+              fontsize=7, framealpha=0.9)
+    if len(trace):
+        altitude_panel(ax_alt, path, trace, metrics, fence)
+        ax_alt.set_xlabel("simulation time [s]")
     out = Path(path_file)
     fig.savefig(out)
     plt.close(fig)
@@ -178,8 +219,8 @@ def top_view(path_file: str | Path, title: str, controller: str, path: CompiledP
 
 def time_series(path_file: str | Path, title: str, controller: str, path: CompiledPath,
                 trace: Trace, metrics: dict[str, Any], threshold_m: float = 0.1,
-                speed_panel: bool = False) -> Path:
-    """Write the time-series PNG: D(t), wind, estimate error, along-track (see above)."""
+                speed_panel: bool = False, fence: Any = None) -> Path:
+    """Write the time-series PNG: D(t), wind, estimate error, along-track, altitude."""
     t = trace.t_s
     xte = path_distance_m(path, trace.truth_ned_m)
     gap = np.linalg.norm(trace.est_ned_m - trace.ref_ned_m, axis=1)
@@ -188,7 +229,7 @@ def time_series(path_file: str | Path, title: str, controller: str, path: Compil
     est_err = np.linalg.norm(trace.est_ned_m - trace.truth_ned_m, axis=1)
     has_est = bool(np.nanmax(est_err, initial=0.0) > 0.05)
     panels = ["xte"] + (["wind"] if has_wind else []) + (["est"] if has_est else []) + (
-        ["along"] if speed_panel else [])
+        ["along"] if speed_panel else []) + ["alt"]
     fig, axes = plt.subplots(len(panels), 1, figsize=(7.5, 2.3 * len(panels) + 0.6), dpi=110,
                              sharex=True, squeeze=False)
     dist = metrics.get("disturbance_s")
@@ -216,6 +257,9 @@ def time_series(path_file: str | Path, title: str, controller: str, path: Compil
             ax.plot(t, np.linalg.norm(wind[:, :2], axis=1), lw=1.0, color="black", ls="--",
                     label="horizontal speed")
             ax.set_ylabel("wind [m/s]")
+        elif kind == "alt":
+            altitude_panel(ax, path, trace, metrics, fence)
+            continue
         elif kind == "est":
             ax.plot(t, est_err, color=C_EST, lw=1.2, label="|estimate - truth|")
             ax.set_ylabel("estimate error [m]")

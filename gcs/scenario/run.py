@@ -72,6 +72,7 @@ def run_context(scenario: Scenario) -> RunContext:
         disturbance_s=disturbance_window(scenario),
         threshold_m=scenario.reconverge_threshold_m,
         settle_s=scenario.settle_s,
+        geofence=scenario.mission.geofence,
     )
 
 
@@ -161,10 +162,10 @@ def write_outputs(result: RunResult, scenario: Scenario, ctx: RunContext, out_di
         speed_panel = any(e.action in ("set_speed", "reverse") for e in scenario.schedule)
         result.files["top"] = str(fig.top_view(
             folder / "top.png", scenario.title, result.controller, ctx.path, ctx.obstacles,
-            trace, result.metrics, disturbance_labels(scenario)))
+            trace, result.metrics, disturbance_labels(scenario), fence=ctx.geofence))
         result.files["timeseries"] = str(fig.time_series(
             folder / "timeseries.png", scenario.title, result.controller, ctx.path, trace,
-            result.metrics, ctx.threshold_m, speed_panel))
+            result.metrics, ctx.threshold_m, speed_panel, fence=ctx.geofence))
         if scenario.gif:
             t_from = trace.released_s if trace.released_s is not None else float(trace.t_s[0])
             result.files["gif"] = str(fig.top_view_gif(
