@@ -74,9 +74,9 @@ export class Instruments {
     }
     const ctx = c.getContext("2d");
     ctx.setTransform(dpr, 0, 0, dpr, 0, 0);
+    const r = Math.min(w, h - 34) / 2 - 2; // the dial; two text lines below it
     const cx = w / 2;
-    const cy = h / 2;
-    const r = Math.min(w, h) / 2 - 2;
+    const cy = r + 2;
     ctx.clearRect(0, 0, w, h);
     ctx.save();
     ctx.beginPath();
@@ -147,8 +147,9 @@ export class Instruments {
     ctx.fillStyle = "#ffffff";
     ctx.font = "bold 12px system-ui, sans-serif";
     ctx.textAlign = "center";
-    ctx.fillText(headingDeg === null ? "HDG –" : `HDG ${String(Math.round(headingDeg) % 360).padStart(3, "0")}°`, cx, h - 10);
-    ctx.fillText(known ? `R ${(roll * DEG).toFixed(1)}°  P ${(pitch * DEG).toFixed(1)}°` : "no attitude", cx, 22);
+    ctx.fillText(headingDeg === null ? "HDG –" : `HDG ${String(Math.round(headingDeg) % 360).padStart(3, "0")}°`, cx, h - 19);
+    ctx.font = "11px system-ui, sans-serif";
+    ctx.fillText(known ? `roll ${(roll * DEG).toFixed(1)}°  pitch ${(pitch * DEG).toFixed(1)}°` : "no attitude", cx, h - 4);
     ctx.textAlign = "start";
   }
 }
