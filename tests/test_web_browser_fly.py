@@ -15,7 +15,7 @@ from pathlib import Path
 import pytest
 
 from contract.geodetic import PX4_SITL_HOME_LAT_DEG, PX4_SITL_HOME_LON_DEG
-from tests.test_web_browser_map import screenshot_dir
+from tests.test_web_browser_map import save_screenshot, screenshot_dir
 from tests.test_web_e2e import CHROMIUM, Server, _launch
 from tests.web_tiles_fixture import make_tiles
 
@@ -47,10 +47,6 @@ def sim_server(tmp_path: Path):
         if srv.proc.poll() is None:
             srv.proc.kill()
             srv.proc.wait(10)
-
-
-def _hide_toasts(page) -> None:
-    page.evaluate("document.querySelectorAll('.toast, #toasts > *').forEach(t => t.remove())")
 
 
 def test_controls_instruments_summary_and_kill_in_chromium(sim_server: Server, tmp_path: Path):
@@ -124,8 +120,7 @@ def test_controls_instruments_summary_and_kill_in_chromium(sim_server: Server, t
         assert 0.2 < ins["ground_speed_m_s"] < 0.7
         assert ins["roll_rad"] is not None and ins["pitch_rad"] is not None
         assert page.inner_text("#in-time").startswith("00:")
-        _hide_toasts(page)
-        page.screenshot(path=str(shots / "fly.png"))
+        save_screenshot(page, shots / "fly.png")
 
         # It lands by itself (finish: land); the summary appears with the flight's figures.
         page.wait_for_selector("#summary:not([hidden])", timeout=90_000)

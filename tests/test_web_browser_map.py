@@ -35,6 +35,16 @@ def screenshot_dir(tmp_path: Path) -> Path:
     return out
 
 
+def save_screenshot(page, path: Path) -> Path:
+    """A screenshot as a small palette PNG (documentation images stay ~50 KB)."""
+    from PIL import Image
+
+    page.evaluate("document.querySelectorAll('#toasts > *').forEach(t => t.remove())")
+    page.screenshot(path=str(path))
+    Image.open(path).convert("RGB").quantize(colors=128).save(path, optimize=True)
+    return path
+
+
 def _plan(path: Path) -> Path:
     """A QGC .plan at LAT/LON: two waypoints 6 m apart (north, then east), a 4 m circle
     fence around home."""
@@ -163,7 +173,7 @@ def test_plan_over_an_offline_map_with_profile_editing_in_chromium(tile_server, 
         assert float(page.input_value("input[name='end-alt']")) == pytest.approx(end_alt)
         page.wait_for_selector("#validation.ok", timeout=10_000)
         page.mouse.move(*page.evaluate("window.gcs.map.worldToClient(3, 4)"))
-        page.screenshot(path=str(shots / "editor.png"))
+        save_screenshot(page, shots / "editor.png")
         page.keyboard.press("Control+z")
         assert -page.evaluate("window.gcs.editor.mission.segments[0].end[2]") == 2.0
 

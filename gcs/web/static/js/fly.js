@@ -96,14 +96,17 @@ export class FlyView {
       if (!button) continue;
       let reason = c.enabled ? null : c.reason;
       if (!reason && name === "mission/start" && !chosen) reason = "choose a stored mission to fly";
-      button.disabled = !!reason;
-      button.title = reason ? `${COMMANDS[name]?.[0] ?? name}: ${reason}` : COMMANDS[name]?.[0] ?? name;
-      button.dataset.reason = reason || "";
+      const title = reason ? `${COMMANDS[name]?.[0] ?? name}: ${reason}` : COMMANDS[name]?.[0] ?? name;
+      if (button.disabled !== !!reason) button.disabled = !!reason;
+      if (button.title !== title) button.title = title;
+      if (button.dataset.reason !== (reason || "")) button.dataset.reason = reason || "";
     }
     const speed = $("#cmd-speed-set", this.panel);
     if (speed && controls["mission/speed"]) {
-      speed.disabled = !controls["mission/speed"].enabled;
-      speed.title = controls["mission/speed"].reason || "set the travel speed";
+      const off = !controls["mission/speed"].enabled;
+      const title = controls["mission/speed"].reason || "set the travel speed";
+      if (speed.disabled !== off) speed.disabled = off;
+      if (speed.title !== title) speed.title = title;
     }
   }
 
@@ -258,10 +261,11 @@ export class FlyView {
 
     const setText = (id, value) => {
       const node = $(`#${id}`, this.panel);
-      if (node) node.textContent = value;
+      if (node && node.textContent !== value) node.textContent = value; // no needless relayout
     };
     setText("st-armed", v.armed ? "ARMED" : "disarmed");
-    $("#st-armed", this.panel).className = v.armed ? "value warn" : "value";
+    const armedClass = v.armed ? "value warn" : "value";
+    if ($("#st-armed", this.panel).className !== armedClass) $("#st-armed", this.panel).className = armedClass;
     setText("st-mode", v.mode ?? "–");
     setText("st-landed", v.landed_state ?? "–");
     const h = v.health || {};

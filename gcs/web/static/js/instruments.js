@@ -27,13 +27,25 @@ export class Instruments {
     this.panel = panel;
     this.canvas = $("#attitude", panel);
     this.last = null;
+    this.size = null; // [w, h] CSS px, from a ResizeObserver (no layout reads per frame)
+    this.drawn = "";
+    this.pending = null;
+    if (this.canvas) {
+      new ResizeObserver(([entry]) => {
+        this.size = [entry.contentRect.width, entry.contentRect.height];
+        this.drawn = "";
+        if (this.pending) this.drawAttitude(...this.pending);
+      }).observe(this.canvas);
+    }
   }
 
+  // Text changes only when the value does (every write invalidates the page's layout).
   set(id, text, cls) {
     const node = $(`#${id}`, this.panel);
     if (!node) return;
-    node.textContent = text;
-    if (cls !== undefined) node.className = `value ${cls}`;
+    if (node.textContent !== text) node.textContent = text;
+    const name = cls === undefined ? null : `value ${cls}`.trim();
+    if (name !== null && node.className !== name) node.className = name;
   }
 
   update(frame) {
@@ -59,16 +71,21 @@ export class Instruments {
       const [lat, lon, alt] = nedToGeodetic(o, p[0], p[1], p[2]); // the map's projection
       this.set("in-latlon", `${formatLatLon(lat, lon)} · ${alt.toFixed(1)} m AMSL`);
     } else this.set("in-latlon", o ? "–" : "no geodetic origin yet");
-    this.drawAttitude(ins.roll_rad ?? 0, ins.pitch_rad ?? 0, hdg, ins.roll_rad !== null && ins.roll_rad !== undefined);
+    const args = [ins.roll_rad ?? 0, ins.pitch_rad ?? 0, hdg, ins.roll_rad !== null && ins.roll_rad !== undefined];
+    this.pending = args;
+    const key = args.map((a) => (typeof a === "number" ? a.toFixed(3) : String(a))).join(",");
+    if (key !== this.drawn && this.size) {
+      this.drawn = key;
+      requestAnimationFrame(() => this.drawAttitude(...this.pending));
+    }
   }
 
   drawAttitude(roll, pitch, headingDeg, known) {
     const c = this.canvas;
-    if (!c) return;
+    if (!c || !this.size || !this.size[0]) return;
     const dpr = window.devicePixelRatio || 1;
-    const w = c.clientWidth || 160;
-    const h = c.clientHeight || 160;
-    if (c.width !== Math.round(w * dpr)) {
+    const [w, h] = this.size;
+    if (c.width !== Math.round(w * dpr) || c.height !== Math.round(h * dpr)) {
       c.width = Math.round(w * dpr);
       c.height = Math.round(h * dpr);
     }

@@ -12,12 +12,13 @@ const cm = (m) => (m === null || m === undefined ? "–" : `${(m * 100).toFixed(
 
 export function renderSummary(box, summary, distanceM, mission) {
   if (!summary) {
-    box.hidden = true;
+    if (!box.hidden) box.hidden = true;
     box.dataset.outcome = "";
+    box.dataset.sig = "";
     return;
   }
-  box.hidden = false;
-  box.dataset.outcome = summary.outcome;
+  if (box.hidden) box.hidden = false;
+  if (box.dataset.outcome !== summary.outcome) box.dataset.outcome = summary.outcome;
   const ok = summary.outcome === "completed";
   const rows = [
     ["Outcome", summary.outcome, ok ? "ok" : "bad"],
@@ -38,6 +39,9 @@ export function renderSummary(box, summary, distanceM, mission) {
     ["Telemetry → setpoint p50 / p99", `${ms(summary.telemetry_latency_p50_s)} / ${ms(summary.telemetry_latency_p99_s)}`],
   );
   if (summary.landed !== null && summary.landed !== undefined) rows.push(["Landed / disarmed", `${summary.landed ? "yes" : "no"} / ${summary.disarmed ? "yes" : "no"}`]);
+  const sig = JSON.stringify(rows);
+  if (box.dataset.sig === sig) return; // unchanged: no relayout
+  box.dataset.sig = sig;
   $("#summary-body", box).replaceChildren(
     ...rows.flatMap(([k, v, cls]) => [el("dt", {}, k), el("dd", { class: `value ${cls || ""}`, dataset: { key: k } }, v)]),
   );
