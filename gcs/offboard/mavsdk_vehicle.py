@@ -59,6 +59,7 @@ from contract.telemetry import (
     VehicleSnapshot,
     link_lost_refusal,
 )
+from gcs.offboard.radio_status import radio_status_messages
 from gcs.offboard.snapshot_parts import gps_from_fields, radio_from_fields, snapshot_from_parts
 from gcs.offboard.vehicle import Clock, VehicleConnectError, VehicleError
 
@@ -251,7 +252,7 @@ class MavsdkVehicle:
             ("odometry", lambda: self._direct.subscribe_message("ODOMETRY"), self._on_odometry),
             ("heartbeat", lambda: self._direct.subscribe_message("HEARTBEAT"), self._on_heartbeat),
             ("gps_raw", lambda: self._direct.subscribe_message("GPS_RAW_INT"), self._on_gps_raw),
-            ("radio", lambda: self._direct.subscribe_message("RADIO_STATUS"), self._on_radio),
+            ("radio", lambda: radio_status_messages(self._mavsdk), self._on_radio),
         ]
         if self.truth:
             subs.append(("ground_truth", tel.subscribe_ground_truth, self._on_truth))
@@ -405,7 +406,7 @@ class MavsdkVehicle:
         self._state["gps"] = gps_from_fields(json.loads(msg.fields_json))
         self._state["gps_t_s"] = self._now()
 
-    def _on_radio(self, msg: Any) -> None:  # from the radio itself (any sysid)
+    def _on_radio(self, msg: Any) -> None:  # from the radio's own system (sysid 51)
         self._state["radio"] = radio_from_fields(json.loads(msg.fields_json))
         self._state["radio_t_s"] = self._now()
 
