@@ -171,6 +171,9 @@ def test_plan_over_an_offline_map_with_profile_editing_in_chromium(tile_server, 
         assert start_alt == 2.0 and end_alt > 2.3, f"end altitude {end_alt} after the drag"
         # the side panel shows the new altitude of the selected segment
         assert float(page.input_value("input[name='end-alt']")) == pytest.approx(end_alt)
+        # ... and where its points are on the globe (the 6 m north end)
+        lat6 = ned_to_geodetic(origin, 6.0, 0.0, 0.0)[0]
+        assert f"{lat6:.7f}° N" in page.inner_text("[data-latlon='end']")
         page.wait_for_selector("#validation.ok", timeout=10_000)
         page.mouse.move(*page.evaluate("window.gcs.map.worldToClient(3, 4)"))
         save_screenshot(page, shots / "editor.png")

@@ -2,6 +2,7 @@
 // methods mixed into Editor (editor.js), `this` is the editor.
 
 import { $, el, numberField, selectField } from "./dom.js";
+import { formatLatLon } from "./geodetic.js";
 import { segmentLength } from "./geometry.js";
 import { COLORS, TOOLS } from "./editor_shared.js";
 
@@ -126,11 +127,15 @@ export class EditorPanel {
     const m = this.mission;
     const ro = this.readOnly;
     const set = (fn) => (v) => this.edit(() => fn(v));
-    const pointFields = (label, obj, key) => [
-      numberField(`${label} N m`, obj[key][0], set((v) => (obj[key] = [v, obj[key][1], obj[key][2]])), { name: `${key}-n` }),
-      numberField(`${label} E m`, obj[key][1], set((v) => (obj[key] = [obj[key][0], v, obj[key][2]])), { name: `${key}-e` }),
-      numberField(`${label} alt ↑ m`, -obj[key][2], set((v) => (obj[key] = [obj[key][0], obj[key][1], -v])), { name: `${key}-alt` }),
-    ];
+    const pointFields = (label, obj, key) => {
+      const ll = this.map.latLonOf(obj[key][0], obj[key][1]);
+      return [
+        numberField(`${label} N m`, obj[key][0], set((v) => (obj[key] = [v, obj[key][1], obj[key][2]])), { name: `${key}-n` }),
+        numberField(`${label} E m`, obj[key][1], set((v) => (obj[key] = [obj[key][0], v, obj[key][2]])), { name: `${key}-e` }),
+        numberField(`${label} alt ↑ m`, -obj[key][2], set((v) => (obj[key] = [obj[key][0], obj[key][1], -v])), { name: `${key}-alt` }),
+        ll ? el("div", { class: "muted small wide", dataset: { latlon: key } }, `${label}: ${formatLatLon(ll[0], ll[1])}`) : null,
+      ];
+    };
     const fields = [];
     let title = "";
     if (s.kind === "segment") {

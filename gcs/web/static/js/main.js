@@ -40,9 +40,11 @@ function debounce(fn, ms) {
 function updateOrigin() {
   const vehicle = fly.last?.vehicle?.origin || null;
   const home = editor.mission.home || null;
-  if (view === "plan" && home) map.setOrigin(home, "mission");
-  else if (vehicle) map.setOrigin(vehicle, "vehicle");
-  else map.setOrigin(home, home ? "mission" : null);
+  let changed;
+  if (view === "plan" && home) changed = map.setOrigin(home, "mission");
+  else if (vehicle) changed = map.setOrigin(vehicle, "vehicle");
+  else changed = map.setOrigin(home, home ? "mission" : null);
+  if (changed) editor.renderProps(); // the selected points' lat/lon
   const note = $("#origin-note");
   if (note) note.textContent = map.origin ? `map origin: ${map.originSource}` : "no geodetic origin: metres only";
 }

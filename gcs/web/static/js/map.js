@@ -171,6 +171,7 @@ export class MapView {
     this.origin = origin || null;
     this.originSource = origin ? source : null;
     if (!same) this.render();
+    return !same;
   }
 
   latLonOf(n, e) {
