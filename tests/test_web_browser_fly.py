@@ -144,15 +144,21 @@ def test_controls_instruments_summary_and_kill_in_chromium(sim_server: Server, t
         page.wait_for_selector("#cmd-kill:not([disabled])", timeout=15_000)
         box = page.query_selector("#cmd-kill").bounding_box()
         page.mouse.move(box["x"] + box["width"] / 2, box["y"] + box["height"] / 2)
+        # (the autopilot's own words tell a kill from PX4's auto-disarm 10 s after arming)
+
+        def killed(frame: dict) -> bool:
+            return any(m["text"].startswith("Kill") for m in frame["status_texts"])
+
         page.mouse.down()
         page.wait_for_timeout(400)
         page.mouse.up()
         page.wait_for_timeout(1500)
-        assert srv.state()["vehicle"]["armed"] is True, "a short press must not kill"
+        assert not killed(srv.state()), "a short press must not kill"
         page.mouse.down()
         page.wait_for_timeout(1900)
         page.mouse.up()
-        srv.wait_for(lambda f: not f["vehicle"]["armed"], 10, "the kill's disarm")
+        done = srv.wait_for(killed, 10, "the kill's 'Kill: motors stopped'")
+        assert done["vehicle"]["armed"] is False
         ctx.close()
         assert errors == []
     foreign = [u for u in requests if not u.startswith(srv.base + "/")]
