@@ -157,8 +157,9 @@ def test_controls_instruments_summary_and_kill_in_chromium(sim_server: Server, t
         page.mouse.down()
         page.wait_for_timeout(1900)
         page.mouse.up()
-        done = srv.wait_for(killed, 10, "the kill's 'Kill: motors stopped'")
-        assert done["vehicle"]["armed"] is False
+        srv.wait_for(killed, 10, "the kill's 'Kill: motors stopped'")
+        # the armed flag follows with the next HEARTBEAT (1 Hz)
+        srv.wait_for(lambda f: f["vehicle"]["armed"] is False, 5, "disarmed by the kill")
         ctx.close()
         assert errors == []
     foreign = [u for u in requests if not u.startswith(srv.base + "/")]
