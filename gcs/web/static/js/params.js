@@ -306,35 +306,31 @@ export function mountParams(host) {
   return view;
 }
 
-// Standalone: a "Params" tab next to Plan/Fly and a full-width view over the map.
-function autoMount() {
+// Mounted by main.js's module loader (GET /api/ui/modules lists "params"): main.js shows the
+// #tab-params tab and switches body[data-view]; this module puts a full-width view over the
+// map (params.css) and loads the list when the tab is first opened.
+export function mount() {
   if (window.__streamlineParams) return;
   window.__streamlineParams = true;
   document.head.append(el("link", { rel: "stylesheet", href: "/static/css/params.css" }));
-  const nav = $("header nav");
   const main = $("main");
-  if (!nav || !main) return;
+  const tab = $("#tab-params");
+  if (!main || !tab) return;
   const host = el("section", { id: "params-view", class: "params-view", "aria-label": "parameters" });
   main.append(host);
   let view = null;
-  const tab = el("button", { id: "tab-params", class: "tab", title: "Parameters" }, "Params");
-  const others = [...nav.querySelectorAll("button.tab")];
   tab.addEventListener("click", () => {
-    document.body.dataset.view = "params";
-    others.forEach((b) => b.classList.remove("active"));
-    tab.classList.add("active");
     if (!view) view = mountParams(host);
     else view.load();
     window.gcsParams = view;
   });
-  others.forEach((b) => b.addEventListener("click", () => tab.classList.remove("active")));
-  nav.append(tab);
-  // Keep the editor's shortcuts (on window) away while the parameter view is up; tabs 1/2
-  // still work. Bubbling at document runs after dialogs' own capture listeners.
+  // Keep the editor's shortcuts (on window) away while the parameter view is up; the tab
+  // keys 1-4 still work. Bubbling at document runs after dialogs' own capture listeners.
   document.addEventListener("keydown", (ev) => {
-    if (document.body.dataset.view === "params" && !["1", "2"].includes(ev.key)) ev.stopPropagation();
+    if (document.body.dataset.view === "params" && !["1", "2", "3", "4"].includes(ev.key)) {
+      ev.stopPropagation();
+    }
   });
 }
 
-if (document.readyState === "loading") document.addEventListener("DOMContentLoaded", autoMount);
-else autoMount();
+export default mount;
