@@ -16,6 +16,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from sim_bridge.moving_obstacles import MovingObstacle
+from sim_bridge.sensors.config import SensorsConfig, sensors_from_dict
+
 Vec3 = tuple[float, float, float]
 COLLISION_POLICIES = ("stop", "fall")
 SENSORS = ("gyro", "accel", "mag", "baro", "gps")
@@ -253,6 +256,8 @@ class World:
     collision_policy: str = "stop"
     estimation: EstimationModel = field(default_factory=EstimationModel)
     sensor_faults: tuple[SensorFault, ...] = ()
+    moving_obstacles: tuple[MovingObstacle, ...] = ()
+    sensors: SensorsConfig | None = None
 
     def __post_init__(self) -> None:
         if self.collision_policy not in COLLISION_POLICIES:
@@ -277,6 +282,13 @@ class World:
             if f.window.contains(t_s):
                 out[f.sensor] = False
         return out
+
+    def obstacles_at(self, t_s: float) -> tuple[Obstacle, ...]:
+        """The static obstacles plus the moving ones present at t_s, as static shapes."""
+        if not self.moving_obstacles:
+            return self.obstacles
+        moved = (m.at(t_s) for m in self.moving_obstacles)
+        return self.obstacles + tuple(o for o in moved if o is not None)
 
     def nearest_obstacle(self, pos_ned_m: Sequence[float]) -> tuple[Obstacle | None, float]:
         """(obstacle, distance [m]) of the closest obstacle, (None, inf) if there is none."""
@@ -396,7 +408,7 @@ def _wind(r: _Reader, v: Any, where: str) -> WindModel:
 
 def _obstacle(r: _Reader, v: Any, where: str, index: int) -> Obstacle:
     if not isinstance(v, Mapping) or "type" not in v:
-        raise r.fail(where, "expected an object with a 'type' (cylinder|box)")
+        raise r.fail(where, "expected an object with a 'type' (cylinder|box|moving)")
     kind = v["type"]
     if kind == "cylinder":
         d = r.obj(v, where, ("type", "name", "center_ne_m", "radius_m", "height_m"))
@@ -416,14 +428,50 @@ def _obstacle(r: _Reader, v: Any, where: str, index: int) -> Obstacle:
                 raise r.fail(f"{where}.max_ned_m[{i}]",
                              f"must be > min_ned_m[{i}] ({lo[i]}), got {hi[i]}")
         return Box(lo, hi, str(d.get("name", f"box{index}")))  # type: ignore[arg-type]
-    raise r.fail(f"{where}.type", f"unknown obstacle type {kind!r}; use cylinder|box")
+    raise r.fail(f"{where}.type", f"unknown obstacle type {kind!r}; use cylinder|box|moving")
+
+
+def _moving(r: _Reader, v: Mapping[str, Any], where: str, index: int) -> MovingObstacle:
+    d = r.obj(v, where, ("type", "name", "shape", "radius_m", "height_m", "size_m", "path",
+                         "present"))
+    shape = r.req(d, "shape", where)
+    if shape == "cylinder":
+        size: tuple[float, ...] = (
+            r.num(r.req(d, "radius_m", where), f"{where}.radius_m", positive=True),
+            r.num(r.req(d, "height_m", where), f"{where}.height_m", positive=True))
+    elif shape == "box":
+        size = r.vec(r.req(d, "size_m", where), f"{where}.size_m")
+        if min(size) <= 0:
+            raise r.fail(f"{where}.size_m", f"extents must be > 0, got {list(size)}")
+    else:
+        raise r.fail(f"{where}.shape", f"must be cylinder|box, got {shape!r}")
+    path = r.req(d, "path", where)
+    if not isinstance(path, list) or not path:
+        raise r.fail(f"{where}.path", "expected a non-empty list of {t_s, ne_m}")
+    wps = []
+    last = -math.inf
+    for i, p in enumerate(path):
+        w = f"{where}.path[{i}]"
+        p = r.obj(p, w, ("t_s", "ne_m"))
+        t = r.num(r.req(p, "t_s", w), f"{w}.t_s", nonneg=True)
+        if t <= last:
+            raise r.fail(f"{w}.t_s", f"waypoints must be in increasing time, {t} after {last}")
+        last = t
+        ne = r.vec(r.req(p, "ne_m", w), f"{w}.ne_m", n=2)
+        wps.append((t, ne[0], ne[1]))
+    present = None
+    if d.get("present") is not None:
+        win = r.window(d["present"], f"{where}.present")
+        present = (win.t_start_s, win.t_end_s)
+    return MovingObstacle(str(d.get("name", f"moving{index}")), str(shape), size, tuple(wps),
+                          present)
 
 
 def world_from_dict(raw: Any, source: str = "world") -> World:
     """Build a World from parsed JSON; WorldError names `source` and the bad location."""
     r = _Reader(source)
     d = r.obj(raw, "top level", ("wind", "obstacles", "collision_policy", "estimation",
-                                 "sensor_faults", "_doc", "description"))
+                                 "sensor_faults", "sensors", "_doc", "description"))
     wind_raw = d.get("wind", [])
     if isinstance(wind_raw, Mapping):
         wind_raw = [wind_raw]
@@ -433,7 +481,11 @@ def world_from_dict(raw: Any, source: str = "world") -> World:
     obs_raw = d.get("obstacles", [])
     if not isinstance(obs_raw, list):
         raise r.fail("obstacles", "expected a list")
-    obstacles = tuple(_obstacle(r, o, f"obstacles[{i}]", i) for i, o in enumerate(obs_raw))
+    obstacles = tuple(_obstacle(r, o, f"obstacles[{i}]", i) for i, o in enumerate(obs_raw)
+                      if not (isinstance(o, Mapping) and o.get("type") == "moving"))
+    moving = tuple(_moving(r, o, f"obstacles[{i}]", i) for i, o in enumerate(obs_raw)
+                   if isinstance(o, Mapping) and o.get("type") == "moving")
+    sensors = sensors_from_dict(r, d["sensors"]) if d.get("sensors") is not None else None
     policy = d.get("collision_policy", "stop")
     if policy not in COLLISION_POLICIES:
         raise r.fail("collision_policy", f"must be one of {list(COLLISION_POLICIES)}, "
@@ -464,7 +516,7 @@ def world_from_dict(raw: Any, source: str = "world") -> World:
             raise r.fail(f"{w}.sensor", f"must be one of {list(SENSORS)}, got {sensor!r}")
         faults.append(SensorFault(sensor, r.window(
             {k: f[k] for k in ("t_start_s", "t_end_s") if k in f}, w)))
-    return World(wind, obstacles, policy, estimation, tuple(faults))
+    return World(wind, obstacles, policy, estimation, tuple(faults), moving, sensors)
 
 
 def load_world(path_or_dict: str | Path | Mapping[str, Any]) -> World:

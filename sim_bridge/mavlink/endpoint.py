@@ -42,6 +42,7 @@ from sim_bridge.mavlink.manual_control import ManualControlInput
 from sim_bridge.mavlink.missions import MissionProtocol
 from sim_bridge.mavlink.offboard import OffboardDecoder
 from sim_bridge.mavlink.params import ParamProtocol
+from sim_bridge.mavlink.range_streams import RANGE_STREAMS, RangeStreams
 from sim_bridge.mavlink.signing import VehicleSigning
 from sim_bridge.mavlink.streams import NORMAL_RATES_HZ, ONBOARD_RATES_HZ, STREAM_NAMES
 from sim_bridge.mavlink.telemetry import TelemetryBuilder
@@ -142,6 +143,7 @@ class MavlinkBridge:
         self.offboard = OffboardDecoder(self.core, self.autopilot, config.origin,
                                         self._warn_limited)
         self.param_protocol = ParamProtocol(self.core, self.outbox)
+        self.range = RangeStreams(self.core)
         self.missions = MissionProtocol(self.autopilot, self.outbox,
                                         lambda: self.telemetry.build("MISSION_CURRENT"))
         self.ftp = FtpServer()
@@ -198,6 +200,7 @@ class MavlinkBridge:
         for link in self.links:
             self._receive(link, now)
         self._advance_physics(now)
+        self.range.update()
         self._flush_events(now)
         for link in self.links:
             self._send_streams(link, now)
@@ -338,7 +341,10 @@ class MavlinkBridge:
             if not link.has_budget(60) and name != "HEARTBEAT":
                 link.stats.tx_dropped += 1
                 continue
-            link.send(self.telemetry.build(name))
+            msg = (self.range.build(name, link) if name in RANGE_STREAMS
+                   else self.telemetry.build(name))
+            if msg is not None:
+                link.send(msg)
 
     # -- reporting
     def stats(self) -> dict[str, Any]:

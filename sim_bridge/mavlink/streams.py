@@ -15,6 +15,7 @@ from __future__ import annotations
 import math
 
 from sim_bridge.mavlink.dialect import mavlink
+from sim_bridge.mavlink.range_streams import RANGE_NORMAL_RATES_HZ, RANGE_ONBOARD_RATES_HZ
 
 # PX4 stream rates [Hz]: "Normal" (GCS link; px4-stand-in reference) and "Onboard" (API link;
 # PX4 mavlink_main.cpp MAVLINK_MODE_ONBOARD). GPS_RAW_INT "unlimited" there = the 10 Hz GNSS.
@@ -35,6 +36,7 @@ NORMAL_RATES_HZ: dict[str, float] = {
     "ODOMETRY": 0.0,
     "HIL_STATE_QUATERNION": 0.0,
     "HIGHRES_IMU": 0.0,
+    **RANGE_NORMAL_RATES_HZ,
 }
 ONBOARD_RATES_HZ: dict[str, float] = {
     "HEARTBEAT": 1.0,
@@ -53,6 +55,7 @@ ONBOARD_RATES_HZ: dict[str, float] = {
     "ODOMETRY": 30.0,
     "HIL_STATE_QUATERNION": 25.0,
     "HIGHRES_IMU": 50.0,
+    **RANGE_ONBOARD_RATES_HZ,
 }
 STREAM_IDS: dict[str, int] = {
     name: getattr(mavlink, f"MAVLINK_MSG_ID_{name}") for name in NORMAL_RATES_HZ
