@@ -41,10 +41,17 @@ from contract.telemetry import (
     VehicleSnapshot,
     link_lost_refusal,
 )
+from gcs.offboard.guidance.range_scan import (
+    RangeScan,
+    scan_from_distance_sensor,
+    scan_from_obstacle_distance,
+)
 from gcs.offboard.snapshot_parts import snapshot_from_parts
 from gcs.offboard.vehicle import Clock, VehicleError
 from sim_bridge.autopilot import Autopilot
 from sim_bridge.core import SimCore
+from sim_bridge.sensors.rig import RangeFrame, distance_sensor_fields, obstacle_distance_fields
+from sim_bridge.sensors.suite import SensorSuite
 
 log = logging.getLogger(__name__)
 
@@ -53,6 +60,19 @@ MAVSDK_RESEND_HZ = 20.0
 MAVSDK_OFFBOARD_STOP_AFTER_S = 3.0
 COMMAND_TIMEOUT_S = 0.5  # MAVSDK's per-attempt command timeout
 COMMAND_ATTEMPTS = 4  # first send + 3 retries: MAVSDK gives up after about 2 s
+
+
+def scan_of_frame(frame: RangeFrame, t_s: float, yaw_rad: float, pos_ned_m: Any,
+                  speed_m_s: float = 0.0) -> RangeScan | None:
+    """A simulator range frame as the GCS gets it over MAVLink: encoded into the
+    DISTANCE_SENSOR / OBSTACLE_DISTANCE fields (sim_bridge.sensors.rig) and decoded by
+    gcs.offboard.guidance.range_scan, stamped with the pose the GCS knows at receipt."""
+    if frame.sensor == "rangefinder":
+        f = distance_sensor_fields(frame, int(frame.t_s * 1000.0))
+        return scan_from_distance_sensor(f, t_s, yaw_rad, pos_ned_m, speed_m_s)
+    f = obstacle_distance_fields(frame, int(frame.t_s * 1e6),
+                                 math.degrees(frame.angles_body_rad[0]))
+    return scan_from_obstacle_distance(f, t_s, yaw_rad, pos_ned_m, speed_m_s)
 
 
 class SimClock:
@@ -221,6 +241,8 @@ class SimVehicle:
         self.telemetry_outages: list[tuple[float, float]] = []
         self.link_outages: list[tuple[float, float]] = []
         self.commands_timed_out = 0
+        self.sensors: SensorSuite | None = None
+        self._scans: deque[RangeScan] = deque(maxlen=64)
 
     # -- identity / lifecycle ---------------------------------------------------------------
     @property
@@ -247,6 +269,7 @@ class SimVehicle:
                 physics_hz=self._physics_hz,
             )
             self.autopilot = Autopilot(self.core, self.core.params, self._origin)
+            self.sensors = SensorSuite(self.core.world, self.core.spec.radius_m, self._seed)
             self._state["connected"] = True
             self._sample_position(self._clock.now())
             self._sample_heartbeat(self._clock.now())
@@ -283,6 +306,7 @@ class SimVehicle:
                 ap.offboard_setpoint(now, self._resend)
             self._resend_last_t = now
         ap.tick(now)
+        self._sample_range(now, down)
         for sev, text in ap.drain_status_texts():
             msg = StatusMessage(now, sev.name, text)
             self._status.append(msg)
@@ -293,6 +317,31 @@ class SimVehicle:
             self._sample_position(now)
         if now >= self._next_hb_t - 1e-9:
             self._sample_heartbeat(now)
+
+    def _sample_range(self, now: float, down: bool) -> None:
+        """Range frames of the airframe's sensors, as the GCS receives them (none over a
+        down link); the moving-obstacle contact check runs with them."""
+        if self.sensors is None or not self.sensors.active or self.core is None:
+            return
+        frames = self.sensors.update(self.core)
+        if down or not frames:
+            return
+        st = self._state
+        pos = st.get("pos_ned_m")
+        vel = st.get("vel_ned_m_s") or (0.0, 0.0, 0.0)
+        if pos is None:
+            return
+        speed = math.hypot(vel[0], vel[1])
+        for frame in frames:
+            scan = scan_of_frame(frame, now, float(st.get("yaw_rad") or 0.0), pos, speed)
+            if scan is not None:
+                self._scans.append(scan)
+
+    def range_scans(self) -> list[RangeScan]:
+        """The range scans received since the last call (a TravelPlanner RangeSource)."""
+        out = list(self._scans)
+        self._scans.clear()
+        return out
 
     def _in_outage(self, now: float) -> bool:
         return any(t0 <= now < t1 for t0, t1 in self.telemetry_outages)

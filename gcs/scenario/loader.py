@@ -223,6 +223,14 @@ def scenario_from_dict(data: Any, base_dir: str | os.PathLike[str] = ".",
                                 "that differs per transport); use the scenario's schedule, "
                                 "in simulation time"))
     problems += _vehicle_problems(spec.vehicle)
+    planner = None
+    if spec.travel_planner is not None:
+        from gcs.offboard.guidance.travel_planner import PlannerConfig
+
+        try:
+            planner = PlannerConfig.from_dict(spec.travel_planner)
+        except (TypeError, ValueError) as exc:
+            problems.append(Problem("travel_planner", str(exc)))
     if problems:
         raise ScenarioError(problems, source)
     assert mission is not None and world is not None and world_raw is not None
@@ -251,6 +259,7 @@ def scenario_from_dict(data: Any, base_dir: str | os.PathLike[str] = ".",
         gif=spec.plots.gif,
         source=source,
         raw=data,
+        travel_planner=planner,
     )
 
 

@@ -194,6 +194,7 @@ class ScenarioFile(_Strict):
     transports: list[Literal["inprocess", "mavlink"]] = Field(
         default_factory=lambda: ["inprocess"])
     plots: PlotOptions = Field(default_factory=PlotOptions)
+    travel_planner: dict[str, Any] | None = None
 
     @field_validator("name")
     @classmethod
@@ -260,7 +261,10 @@ class Scenario:
 
     mission: the validated gcs.mission Mission; world: the sim_bridge World (simulated
     environment); world_raw: the world as JSON (for the MAVLink simulator's --world file);
-    expectations: per controller, the merged list; source: the file it came from (or None).
+    expectations: per controller, the merged list; source: the file it came from (or None);
+    travel_planner: the coefficient planner's settings (a
+    gcs.offboard.guidance.travel_planner.PlannerConfig) when the scenario gives
+    ``travel_planner`` (issue 19; the world's ``sensors`` feed it), else None.
     """
 
     name: str
@@ -284,4 +288,5 @@ class Scenario:
     transports: tuple[str, ...]
     gif: bool
     source: str | None = None
+    travel_planner: Any = None
     raw: dict[str, Any] = field(default_factory=dict, repr=False)
