@@ -97,7 +97,7 @@ def test_a_one_frame_false_echo_does_not_slow_the_vehicle():
 
 
 def test_dropout_slows_to_the_safe_speed_and_recovers():
-    cfg = PlannerConfig(dropout_speed_m_s=0.3)
+    cfg = PlannerConfig(dropout_speed_m_s=0.3, response_s=0.0)
     p = TravelPlanner(cfg)
     for k in range(10):
         out = _step(p, k * 0.1, math.inf)

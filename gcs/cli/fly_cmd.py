@@ -222,7 +222,8 @@ def _progress_line(st: RunnerStatus) -> str:
     if st.segment_index is not None:
         seg = f"{st.segment_index + 1}/{st.segment_count} {st.segment_kind}"
     xt = f"{st.cross_track_m:.3f} m" if st.cross_track_m is not None else "-"
-    return f"{st.phase.value:9s} seg {seg:12s} xt {xt:9s} {st.mode}"
+    tp = f"  {st.travel_planner['message']}" if st.travel_planner else ""
+    return f"{st.phase.value:9s} seg {seg:12s} xt {xt:9s} {st.mode}{tp}"
 
 
 def handler(args: argparse.Namespace) -> int:

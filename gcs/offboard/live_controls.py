@@ -1,5 +1,5 @@
 """The operator's live controls during a flight: pause, resume, reverse, set_speed, hold, land,
-rtl and resume-after-link-loss.
+rtl and resume-after-link-loss; and the coefficient planner (issue 19), a live control too.
 
 Called from the event loop's thread (CLI, web app, scenario scripts) at any time; they take
 effect at the guidance loop's next tick. Before the loop exists (preflight, takeoff) requests
@@ -12,9 +12,16 @@ the operator's decision, carried out by the link-loss handling. Speeds [m/s], ra
 
 from __future__ import annotations
 
+import contextlib
+from typing import Any
+
 from gcs.offboard.flight_context import FlightContext
 from gcs.offboard.guidance.guidance_loop import ControlKind, ControlRequest, GuidanceLoop
+from gcs.offboard.guidance.planned_sequencer import PlannedSequencer, RangeSource
+from gcs.offboard.guidance.travel_planner import PlannerConfig, TravelPlanner
 from gcs.offboard.runner_status import RunnerPhase
+
+PLANNER_OVERRIDES = ("resume", "reverse", "land", "hold")
 
 
 class LinkLostError(ValueError):
@@ -32,9 +39,24 @@ class LiveControls:
     def __init__(self, ctx: FlightContext):
         self._ctx = ctx
         self._pending: list[tuple[ControlKind, float | None, float]] = []
+        self._planner_setup: tuple[PlannerConfig, RangeSource] | None = None
+        self.planned: PlannedSequencer | None = None
+
+    def enable_travel_planner(self, config: PlannerConfig, source: RangeSource) -> None:
+        """Fly with the coefficient planner fed by ``source`` (the range scans received since
+        its last call, e.g. SimVehicle.range_scans); before the guidance loop is built."""
+        if self._ctx.loop is not None:
+            raise RuntimeError("enable_travel_planner before prepare(): the loop exists")
+        self._planner_setup = (config, source)
 
     def attach(self, loop: GuidanceLoop) -> None:
-        """Hand the requests queued before the guidance loop existed to ``loop``."""
+        """Hand the requests queued before the guidance loop existed to ``loop`` (and wrap its
+        sequencer in the coefficient planner when enabled)."""
+        if self._planner_setup is not None and self._ctx.path is not None:
+            cfg, source = self._planner_setup
+            self.planned = PlannedSequencer(loop.sequencer, self._ctx.path, TravelPlanner(cfg),
+                                            source, self._planner_action)
+            loop.sequencer = self.planned
         for kind, speed, ramp in self._pending:
             loop.request(_request(kind, speed, ramp))
         self._pending.clear()
@@ -118,6 +140,35 @@ class LiveControls:
             ctx.event(ctx.vehicle.clock.now(), "operator", f"set-speed {speed_m_s:.3f} m/s")
         else:
             self._control(ControlKind.SET_SPEED, speed_m_s, ramp_s)
+
+    # -- the coefficient planner --------------------------------------------------------------
+    def travel_planner_status(self) -> dict[str, Any] | None:
+        """``{"state", "clearance_m", "waiting_s", "message"}`` of the planner (None without
+        one or before its first step)."""
+        return None if self.planned is None else self.planned.status()
+
+    def planner_override(self, kind: str) -> None:
+        """The operator overrides the planner: "resume" (go on at own risk, slowly, until the
+        path is clear), "reverse" (back to the previous hover point), "land" or "hold"."""
+        if kind not in PLANNER_OVERRIDES:
+            raise ValueError(f"planner override must be one of {PLANNER_OVERRIDES}, got {kind!r}")
+        if kind == "land":
+            self.land()
+            return
+        if kind == "hold":
+            self.hold()
+            return
+        if self.planned is None:
+            raise ValueError("no travel planner in this flight")
+        self.refuse_if_link_lost(f"planner {kind}")
+        self.planned.planner.override(kind)
+        self._ctx.event(self._ctx.vehicle.clock.now(), "operator", f"planner {kind}")
+
+    def _planner_action(self, kind: str) -> None:
+        """The planner's blocked policy asks to land or hold: done as the operator's."""
+        self._ctx.event(self._ctx.vehicle.clock.now(), "travel-planner", f"requests {kind}")
+        with contextlib.suppress(LinkLostError):  # the link-loss handling decides
+            self.land() if kind == "land" else self.hold()
 
     def hold(self) -> None:
         """Abort to Hold (the autopilot holds position)."""

@@ -148,6 +148,11 @@ class MissionRunner:
         return self._ctx.loop
 
     # -- live controls (see gcs.offboard.live_controls) ---------------------------------------
+    @property
+    def controls(self) -> LiveControls:
+        """The live controls (the coefficient planner: enable_travel_planner, planner_override)."""
+        return self._controls
+
     def pause(self, ramp_s: float = 1.0) -> None:
         """eta_trav to 0 over ramp_s [s]: the vehicle stops on the path and holds there."""
         self._controls.pause(ramp_s)
@@ -403,6 +408,8 @@ class MissionRunner:
         for e in d.events:
             ctx.events.append((e.t_s, e.kind, e.detail))
         ctx.status = tick_status(row, d, snap, now, len(self.path), self.loop.state.paused)
+        if self._controls.planned is not None:
+            ctx.status = replace(ctx.status, travel_planner=self._controls.travel_planner_status())
         ctx.report()
 
     def summarize(self, outcome: FlightOutcome | str, reason: str) -> FlightSummary:

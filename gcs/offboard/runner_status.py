@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import enum
 from dataclasses import dataclass
+from typing import Any
 
 from contract.modes import FlightMode
 from gcs.offboard.guidance.guidance_loop import Decision
@@ -38,6 +39,9 @@ class RunnerStatus:
     the loop). link: "ok" | "degraded" (guidance suspended for missing telemetry, heartbeat not
     yet 3.5 s old) | "lost" (no autopilot HEARTBEAT for link_lost_after_s) | "restored";
     resumable: the operator may ``resume_after_link_loss()`` now; heartbeat_age_s [s].
+    travel_planner: the coefficient planner's ``{"state": "clear|slowing|blocked|waiting|
+    reversing|dropout|override|stopped", "clearance_m": float | None, "waiting_s": float,
+    "message": "blocked: obstacle 1.8 m ahead, waiting 6 s"}`` (None: no planner).
     """
 
     phase: RunnerPhase
@@ -57,3 +61,4 @@ class RunnerStatus:
     link: str = "ok"
     resumable: bool = False
     heartbeat_age_s: float | None = None
+    travel_planner: dict[str, Any] | None = None

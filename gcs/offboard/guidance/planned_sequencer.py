@@ -4,10 +4,10 @@ of the field; ``PlannedTrajectoryController`` applies the same distance rule to 
 trajectory baseline's time scaling (the fair comparison).
 
 The field is V = -eta_conv g D/|D| + eta_trav sqrt(1 - g^2) T with g = (2/pi) atan(k_f |D|)
-(gcs.mission.field.combine): linear in eta_trav. With the planner's scale s = min(1,
-cap / |eta_trav|) the output becomes V' = V - (1 - s) eta_trav sqrt(1 - g^2) T, eta_trav' =
-s eta_trav (and its rate s x rate): the convergence term is untouched, and with nothing in
-the way s = 1 exactly and V' is V bit for bit.
+(gcs.mission.field.combine): linear in eta_trav. With the planner's eta_trav' (the command
+capped at the planner's cap, or its along-path hold while blocked) the output becomes
+V' = V + (eta_trav' - eta_trav) sqrt(1 - g^2) T: the convergence term is untouched, and
+with nothing in the way the output is returned as it is, V' = V bit for bit.
 
 Each step the wrapper reads the range source (``RangeSource``: a callable returning the
 range scans received since it was last called, guidance.range_scan.RangeScan), turns each
@@ -144,15 +144,21 @@ class PlannedSequencer(_PlannerCore):
             self.sequencer.set_speed(0.0, 0.5)
             self.planner.arrived(float(t_s))
         cap = out.cap_m_s
-        if not (abs(et) > cap):
+        if out.hold_eta_m_s is not None and g.segment_kind != "hover" and not g.holding:
+            new_et = self._direction * out.hold_eta_m_s
+            rate_scale = 0.0
+        elif abs(et) > cap:
+            new_et = math.copysign(cap, et)
+            rate_scale = cap / abs(et)
+        else:
             return g
-        s = cap / abs(et)
         dist = float(g.distance_m)
         gk = TWO_OVER_PI * math.atan(float(g.k_f) * dist)
-        th = et * math.sqrt(max(1.0 - gk * gk, 0.0))
-        g.vel_ned_m_s = np.asarray(g.vel_ned_m_s) - (1.0 - s) * th * np.asarray(g.tangent)
-        g.eta_trav = et * s
-        g.eta_trav_rate_m_s2 = float(g.eta_trav_rate_m_s2) * s
+        root = math.sqrt(max(1.0 - gk * gk, 0.0))
+        g.vel_ned_m_s = (np.asarray(g.vel_ned_m_s)
+                         + (new_et - et) * root * np.asarray(g.tangent))
+        g.eta_trav = new_et
+        g.eta_trav_rate_m_s2 = float(g.eta_trav_rate_m_s2) * rate_scale
         return g
 
     def _back_at_target(self, g: Any, s0: float) -> bool:
@@ -205,6 +211,8 @@ class PlannedTrajectoryController(TrajectoryController):
                 self._scale = 0.0
             else:
                 self._scale = -min(out.cap_m_s, self.nominal_speed_m_s) / self.nominal_speed_m_s
+        elif out.hold_eta_m_s is not None:
+            self._scale = direction * out.hold_eta_m_s / self.nominal_speed_m_s
         else:
             self._scale = min(out.cap_m_s, self.nominal_speed_m_s) / self.nominal_speed_m_s
         sp = super().control(t_s, snap, guidance, vel_cmd_ned_m_s, yaw_rad)

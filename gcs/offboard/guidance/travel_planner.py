@@ -8,7 +8,10 @@ guidance.path_clearance) and returns ``PlannerOutput`` with the speed cap [m/s].
 
 * Stop distance (PX4 CollisionPrevention's rule, src/lib/collision_prevention: the distance
   less the distance to keep less what is flown during the delay, then the fastest speed that
-  can still stop there): with c the clearance now (the frame's clearance less what was flown
+  can still stop there; PX4 shapes the braking with the velocity loop's gain
+  MPC_XY_VEL_P_ACC, here its time constant response_s = 1 / MPC_XY_VEL_P_ACC is part of the
+  delay, since the vehicle follows a velocity command with that first-order lag): with c the
+  clearance now (the frame's clearance less what was flown
   since the frame), L = latency_s + (confirm_frames - 1) frame periods and a = decel_m_s2,
   v_adm = -a L + sqrt((a L)^2 + 2 a (c - keep_m)) (0 when c <= keep_m): flying at v_adm for
   L then braking at a stops keep_m short of the return.
@@ -46,14 +49,22 @@ STATES = ("clear", "slowing", "blocked", "waiting", "reversing", "dropout", "ove
           "stopped")
 TIMEOUT_POLICIES = ("hold", "land", "reverse")
 AFTER_REVERSE = ("land", "hold")
+DEFAULT_RESPONSE_S = 1.0 / 1.8
+"""1 / MPC_XY_VEL_P_ACC at PX4's default gain 1.8 [s]: the velocity loop's time constant."""
 
 
 @dataclass(frozen=True)
 class PlannerConfig:
-    """Tuning of the coefficient planner (module docstring; [m], [m/s], [m/s^2], [s])."""
+    """Tuning of the coefficient planner (module docstring; [m], [m/s], [m/s^2], [s]).
+
+    response_s: the vehicle's velocity response time constant (None: the driver sets
+    1 / MPC_XY_VEL_P_ACC of the vehicle, else PX4's default 1 / 1.8 s)."""
 
     decel_m_s2: float = 1.0
     latency_s: float = 0.35
+    response_s: float | None = None
+    hold_gain_1_s: float = 1.0
+    hold_speed_m_s: float = 0.3
     keep_m: float = 0.5
     half_width_m: float = 0.55
     lookahead_m: float = 8.0
@@ -72,6 +83,9 @@ class PlannerConfig:
     override_speed_m_s: float = 0.3
 
     def __post_init__(self) -> None:
+        if self.response_s is not None and not (math.isfinite(self.response_s)
+                                                and self.response_s >= 0.0):
+            raise ValueError(f"response_s must be a finite number >= 0, got {self.response_s}")
         for name in ("decel_m_s2", "half_width_m", "lookahead_m", "stale_after_s",
                      "reverse_speed_m_s", "resume_accel_m_s2"):
             v = getattr(self, name)
@@ -138,7 +152,9 @@ class Reading:
 class PlannerOutput:
     """One planner step: cap_m_s (the admissible |eta_trav|, inf = no limit), state,
     clearance_m (None when unknown), waiting_s, message, and requested_action ("land" |
-    "hold" | None) for the driver; reverse: True while the vehicle should fly back."""
+    "hold" | None) for the driver; reverse: True while the vehicle should fly back;
+    hold_eta_m_s: while blocked / waiting, the signed eta_trav (in the direction of travel)
+    that holds the vehicle keep_m short of the obstacle (None otherwise)."""
 
     cap_m_s: float
     state: str
@@ -147,6 +163,7 @@ class PlannerOutput:
     message: str
     requested_action: str | None = None
     reverse: bool = False
+    hold_eta_m_s: float | None = None
 
     def status(self) -> dict[str, Any]:
         """The runner status' ``travel_planner`` value."""
@@ -248,8 +265,10 @@ class TravelPlanner:
         if c is not None:
             self._known_clearance = c
         lat = self._latency()
-        v_adm = admissible_speed(c if c is not None else self._known_clearance, cfg.keep_m,
-                                 cfg.decel_m_s2, lat)
+        tau = DEFAULT_RESPONSE_S if cfg.response_s is None else cfg.response_s
+        v_adm = max(admissible_speed(c if c is not None else self._known_clearance,
+                                     cfg.keep_m, cfg.decel_m_s2, lat)
+                    - cfg.decel_m_s2 * tau, 0.0)
         free = (c if c is not None else -math.inf) - cfg.keep_m
 
         ov, self._pending_override = self._pending_override, None
@@ -331,8 +350,13 @@ class TravelPlanner:
              reverse: bool = False) -> PlannerOutput:
         if cap == 0.0:
             self._cap = 0.0
+        hold = None
+        if self.state in ("blocked", "waiting") and c is not None and math.isfinite(c):
+            cfg = self.config
+            hold = min(max(cfg.hold_gain_1_s * (c - cfg.keep_m), -cfg.hold_speed_m_s),
+                       cfg.stop_speed_m_s)
         return PlannerOutput(cap, self.state, c, self._waiting_s, self._message(c), action,
-                             reverse)
+                             reverse, hold)
 
     def _message(self, c: float | None) -> str:
         st = self.state
