@@ -4,7 +4,8 @@ A ray starts at a point (north, east, down) [m, local NED] and runs horizontally
 unit direction (dn, de). The obstacles are ``sim_bridge.world.Cylinder`` (vertical, standing
 on the ground, 0 <= altitude <= height) and ``Box`` (axis-aligned between two NED corners).
 A ray at an altitude the obstacle does not reach misses it; a ray starting inside an obstacle
-hits at 0.
+hits at 0. A ray origin below ground level (a vehicle resting on its gear sits a fraction of a
+millimetre "down" of 0) is taken at ground level: obstacles standing on the ground are seen.
 """
 
 from __future__ import annotations
@@ -18,8 +19,8 @@ INF = math.inf
 
 def ray_cylinder(n: float, e: float, d: float, dn: float, de: float, cyl: Any) -> float:
     """Distance [m] along the horizontal ray to the cylinder's wall, inf when it misses."""
-    alt = -d
-    if alt < 0.0 or alt > cyl.height_m:
+    alt = max(-d, 0.0)
+    if alt > cyl.height_m:
         return INF
     cn, ce = cyl.center_ne_m
     fn, fe = n - cn, e - ce
@@ -39,6 +40,7 @@ def ray_cylinder(n: float, e: float, d: float, dn: float, de: float, cyl: Any) -
 def ray_box(n: float, e: float, d: float, dn: float, de: float, box: Any) -> float:
     """Distance [m] along the horizontal ray to the box (slab method), inf when it misses."""
     lo, hi = box.min_ned_m, box.max_ned_m
+    d = min(d, 0.0)
     if d < lo[2] or d > hi[2]:
         return INF
     t0, t1 = 0.0, INF
