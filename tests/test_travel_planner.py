@@ -195,6 +195,21 @@ def test_mavlink_decoding_matches_px4_semantics():
     assert scan_from_distance_sensor({**ds, "orientation": 25}, 0, 0, (0, 0, 0)) is None
 
 
+def test_warning_field_slows_for_a_return_beside_the_path_ahead():
+    path = _path(LINE)
+    cfg = PlannerConfig(warn_half_width_m=1.3, warn_speed_m_s=0.5)
+    scans: list[RangeScan] = []
+    planned = PlannedSequencer(Sequencer(path), path, TravelPlanner(cfg),
+                               lambda: [scans.pop()] if scans else [])
+    pos = np.array([5.0, 0.0, -1.2])
+    person = (math.atan2(-1.0, 2.0),), (math.hypot(2.0, 1.0),)  # 2 m ahead, 1 m to the west
+    for k in range(50, 90):  # past the sequencer's 2 s start ramp
+        scans.append(RangeScan("scanner", k * 0.1, *person, 0.2, 10.0, tuple(pos)))
+        out = planned.step(pos, k * 0.1)
+    assert planned.output.state == "slowing" and planned.output.cap_m_s <= 0.5
+    assert abs(out.eta_trav) <= 0.5
+
+
 def test_wrapper_scales_only_eta_trav_and_is_exact_when_clear():
     path = _path(LINE)
     wall = RangeScan("scanner", 0.0, (math.pi / 2,), (1.5,), 0.2, 10.0, (0.0, 0.0, -1.2))
@@ -206,7 +221,8 @@ def test_wrapper_scales_only_eta_trav_and_is_exact_when_clear():
     for k in range(300):
         t = k * 0.02
         pos = np.array([0.02 * k, 0.3 * math.sin(0.05 * k), -1.2 + 0.1 * rng.standard_normal()])
-        scans.append(RangeScan(wall.source, t, wall.bearings_rad, wall.distances_m,
+        # the wall stands 1.5 m east of the path, the vehicle weaves across the path
+        scans.append(RangeScan(wall.source, t, wall.bearings_rad, (1.5 - pos[1],),
                                0.2, 10.0, tuple(pos)))
         a, b = plain.step(pos, t), planned.step(pos, t)
         assert np.array_equal(a.vel_ned_m_s, b.vel_ned_m_s)  # bit for bit: a wall beside

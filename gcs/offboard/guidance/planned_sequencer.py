@@ -68,10 +68,16 @@ class _PlannerCore:
     def plan(self, t: float, pos: np.ndarray, s0: float, direction: float,
              eta_abs: float) -> PlannerOutput:
         cfg = self.planner.config
-        readings = [Reading(sc.source, sc.t_s,
-                            scan_clearance(self.clear, sc, s0, direction, cfg.lookahead_m,
-                                           cfg.half_width_m))
-                    for sc in self.source()]
+        readings = []
+        for sc in self.source():
+            hits = sc.hits_ne_m()
+            c = self.clear.clearance_m(hits, s0, direction, min(cfg.lookahead_m, sc.max_m),
+                                       cfg.half_width_m)
+            warn = (cfg.warn_half_width_m > cfg.half_width_m and math.isinf(c) and bool(hits)
+                    and math.isfinite(self.clear.clearance_m(
+                        hits, s0, direction, min(cfg.warn_lookahead_m, sc.max_m),
+                        cfg.warn_half_width_m)))
+            readings.append(Reading(sc.source, sc.t_s, c, warn))
         out = self.planner.update(t, readings, self._speed(t, pos), eta_abs)
         self.output = out
         if out.requested_action is not None and not self._acted:

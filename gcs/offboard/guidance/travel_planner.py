@@ -81,13 +81,17 @@ class PlannerConfig:
     reverse_speed_m_s: float = 0.5
     after_reverse: str = "land"
     override_speed_m_s: float = 0.3
+    warn_half_width_m: float = 1.3
+    warn_lookahead_m: float = 4.0
+    warn_speed_m_s: float = 0.5
 
     def __post_init__(self) -> None:
         if self.response_s is not None and not (math.isfinite(self.response_s)
                                                 and self.response_s >= 0.0):
             raise ValueError(f"response_s must be a finite number >= 0, got {self.response_s}")
         for name in ("decel_m_s2", "half_width_m", "lookahead_m", "stale_after_s",
-                     "reverse_speed_m_s", "resume_accel_m_s2"):
+                     "reverse_speed_m_s", "resume_accel_m_s2", "warn_half_width_m",
+                     "warn_lookahead_m", "warn_speed_m_s"):
             v = getattr(self, name)
             if not (math.isfinite(v) and v > 0.0):
                 raise ValueError(f"{name} must be a finite number > 0, got {v!r}")
@@ -141,11 +145,12 @@ def stop_distance_m(speed_m_s: float, decel_m_s2: float, latency_s: float) -> fl
 @dataclass(frozen=True)
 class Reading:
     """The along-path clearance of one range frame: source, frame time [s], clearance [m]
-    (inf: nothing in the corridor within range)."""
+    (inf: nothing in the corridor within range); warn: a return in the warning field."""
 
     source: str
     t_s: float
     clearance_m: float
+    warn: bool = False
 
 
 @dataclass(frozen=True)
@@ -176,6 +181,7 @@ class PlannerOutput:
 @dataclass
 class _Source:
     history: deque = field(default_factory=deque)
+    warns: deque = field(default_factory=deque)
     last_t: float | None = None
     period_s: float = 0.1
 
@@ -226,7 +232,8 @@ class TravelPlanner:
     def _ingest(self, readings: Sequence[Reading]) -> None:
         n = self.config.confirm_frames
         for r in readings:
-            src = self._sources.setdefault(r.source, _Source(deque(maxlen=n)))
+            src = self._sources.setdefault(r.source, _Source(deque(maxlen=n), deque(maxlen=n)))
+            src.warns.append(bool(r.warn))
             if src.last_t is not None and r.t_s > src.last_t:
                 src.period_s = 0.7 * src.period_s + 0.3 * (r.t_s - src.last_t)
             src.last_t = r.t_s
@@ -249,6 +256,13 @@ class TravelPlanner:
         if best is None:
             return None
         return best - self._travelled_since_frame
+
+    def _warned(self, now_s: float) -> bool:
+        """A fresh source saw a return in the warning field in each of its last frames."""
+        n = self.config.confirm_frames
+        return any(src.last_t is not None and now_s - src.last_t <= self.config.stale_after_s
+                   and len(src.warns) >= n and all(src.warns)
+                   for src in self._sources.values())
 
     def update(self, now_s: float, readings: Sequence[Reading], speed_m_s: float,
                eta_abs_m_s: float) -> PlannerOutput:
@@ -322,6 +336,8 @@ class TravelPlanner:
             self._clear_since = None
             self._cap = 0.0
             return self._out(now_s, 0.0, c)
+        if self._warned(now_s):
+            v_adm = min(v_adm, cfg.warn_speed_m_s)
         if v_adm < eta_abs_m_s:
             self._set(now_s, "slowing", "obstacle on the path: slowing")
         else:
@@ -366,7 +382,8 @@ class TravelPlanner:
         if st == "blocked":
             return f"blocked: obstacle {dist} ahead, stopping"
         if st == "slowing":
-            return f"slowing: obstacle {dist} ahead"
+            return (f"slowing: obstacle {dist} ahead" if dist != "?"
+                    else "slowing: obstacle near the path ahead")
         if st == "dropout":
             return (f"dropout: no range data, slowed to {self.config.dropout_speed_m_s:.1f} "
                     "m/s")
