@@ -123,9 +123,37 @@ def write_markdown(rows: list[dict[str, Any]], out: Path, argv: list[str]) -> Pa
         "the time stopped while travelling (planned hovers excluded); XTE counts the "
         "end-point overshoot.",
         "",
-        f"Reproduce: `{cmd}`",
+        f"Reproduce: `{cmd}` (about 20 min on a loaded 2-core machine; `--scenarios` and "
+        "`--modes` pick a subset; `--json` prints the rows).",
         "",
         table(rows),
+        "",
+        "Time waiting counts every tick slower than 0.05 m/s while travelling; the start "
+        "and after-hover speed ramps contribute about 1.1 s (path following) and 1.7 s "
+        "(trajectory) to every run, obstacle or not.",
+        "",
+        "## How the planner decides (gcs/offboard/guidance/travel_planner.py)",
+        "",
+        "- Each range frame (decoded from OBSTACLE_DISTANCE / DISTANCE_SENSOR with PX4's "
+        "semantics) becomes a clearance ALONG THE PATH: the arc length to where the corridor "
+        "of half width `half_width_m` around the path ahead first meets a return (lines and "
+        "arcs alike, up to the next hover). Shelves beside the aisle are outside the corridor "
+        "and never slow the vehicle.",
+        "- PX4's stop rule (CollisionPrevention): the admissible speed stops `keep_m` short "
+        "after the sensor / guidance latency at the planned deceleration; the command is "
+        "lowered by `decel x tau` for the velocity loop's lag (tau = 1 / MPC_XY_VEL_P_ACC).",
+        "- A return must persist two frames (a one-frame false echo does nothing); no frame "
+        "for 0.5 s is a dropout: the speed is capped at 0.3 m/s and at what the last known "
+        "clearance allows.",
+        "- A warning field (returns within 1.3 m of the path in the next 4 m, outside the "
+        "corridor) caps the speed at 0.5 m/s: a person about to step onto the path.",
+        "- Blocked: eta_trav holds the vehicle `keep_m` short on the path (backing off if "
+        "closer), waits with hysteresis (clear by 0.5 m for 1 s, then a gentle ramp), and "
+        "after an optional timeout holds, lands or reverses along the path to the previous "
+        "hover point and lands (box-never-leaves).",
+        "- Only eta_trav changes: with nothing in the way the planner returns the sequencer's "
+        "output untouched, so the flights with and without it are identical (the false-echo "
+        "and dropout rows outside their events, and tests/test_travel_planner_flight.py).",
         "",
     ]
     for n in names:
