@@ -68,7 +68,7 @@ class FlightTrace:
     t: list[float] = field(default_factory=list)
     pos: list[tuple[float, float, float]] = field(default_factory=list)
     speed: list[float] = field(default_factory=list)
-    eta_trav: list[float] = field(default_factory=list)
+    eta_trav: list[float] = field(default_factory=list)  # trajectory: rate x nominal speed
     cap: list[float] = field(default_factory=list)
     clearance: list[float] = field(default_factory=list)  # the planner's, along the path
     gap: list[float] = field(default_factory=list)  # true surface gap to the nearest obstacle
@@ -177,7 +177,7 @@ def fly(scenario: Any, mode: str, vehicle: str | None = None, seed: int | None =
         snap = snapshot_of(core, st["samples"])
         d = loop.tick(t, snap)
         if released[0]:
-            _record(trace, t - t_rel, core, world, d.guidance, planned, suite)
+            _record(trace, t - t_rel, core, world, d.guidance, planned, suite, ctrl)
             g = d.guidance
             trace.travelling.append(d.phase.value == "follow" and g is not None
                                     and g.segment_kind != "hover" and not trace.completed)
@@ -214,13 +214,17 @@ def fly(scenario: Any, mode: str, vehicle: str | None = None, seed: int | None =
 
 
 def _record(trace: FlightTrace, t: float, core: SimCore, world: Any, g: Any, planned: Any,
-            suite: SensorSuite) -> None:
+            suite: SensorSuite, ctrl: Any) -> None:
     snap = core.snapshot()
     pos, vel = snap[1], snap[2]
     trace.t.append(t)
     trace.pos.append(tuple(pos))
     trace.speed.append(math.hypot(vel[0], vel[1]))
-    trace.eta_trav.append(float(g.eta_trav) if g is not None else 0.0)
+    if isinstance(ctrl, TrajectoryController):  # the reference's speed along the path
+        scale = getattr(ctrl, "_scale", 1.0)
+        trace.eta_trav.append(ctrl.rate * scale * ctrl.nominal_speed_m_s)
+    else:
+        trace.eta_trav.append(float(g.eta_trav) if g is not None else 0.0)
     out = None
     if planned is not None:
         core_ = planned if hasattr(planned, "planner") else planned.core

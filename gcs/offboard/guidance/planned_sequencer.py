@@ -204,7 +204,8 @@ class PlannedTrajectoryController(TrajectoryController):
         seg = self.core.path.segments[idx]
         along = 0.0 if seg.kind == "hover" else float(seg.closest(ref.pos_ned_m).along_m)
         s0 = self.core.clear.seg_start_s[idx] + along
-        direction = -1.0 if self._scale < 0.0 else 1.0
+        reversing = self._scale < 0.0 or self.core.planner.state == "reversing"
+        direction = -1.0 if reversing else 1.0
         pos = np.asarray(snap.pos_ned_m if snap.pos_ned_m is not None else ref.pos_ned_m,
                          dtype=float)
         out = self.core.plan(t_s, pos, s0, direction, self.nominal_speed_m_s)
