@@ -240,3 +240,43 @@ def test_wrapper_scales_only_eta_trav_and_is_exact_when_clear():
     conv_b = np.asarray(b.vel_ned_m_s) - np.dot(b.vel_ned_m_s, t_hat) * t_hat
     assert np.allclose(conv_a, conv_b, atol=1e-12)
     assert planned.status()["state"] in ("slowing", "blocked")
+
+
+def test_trajectory_baseline_gets_the_same_rule_and_reverses():
+    from types import SimpleNamespace
+
+    from gcs.offboard.controllers.timed_reference import TimedReference
+    from gcs.offboard.guidance.planned_sequencer import PlannedTrajectoryController
+
+    doc = {**LINE, "segments": [
+        {"type": "line", "start": [0, 0, -1.2], "end": [4, 0, -1.2]},
+        {"type": "hover", "position": [4, 0, -1.2], "duration_s": 1.0},
+        {"type": "line", "start": [4, 0, -1.2], "end": [20, 0, -1.2]}]}
+    path = _path(doc)
+    cfg = PlannerConfig(wait_timeout_s=2.0, on_timeout="reverse", response_s=0.0)
+    box_n = 9.0
+    state = {"pos": (0.0, 0.0, -1.2), "t": 0.0}
+
+    def source():
+        p = state["pos"]
+        return [RangeScan("scanner", state["t"], (0.0,), (box_n - p[0],), 0.2, 10.0, p)]
+
+    ctrl = PlannedTrajectoryController(TimedReference(path), 1.0, path, TravelPlanner(cfg),
+                                       source)
+    ctrl.start(0.0, None)
+    taus, states = [], []
+    for k in range(1, 1500):
+        t = k * 0.02
+        ref_pos = tuple(ctrl.reference.at(ctrl.tau_s).pos_ned_m)
+        state["pos"], state["t"] = ref_pos, t  # a perfect tracker
+        snap = SimpleNamespace(pos_ned_m=ref_pos)
+        ctrl.control(t, snap, None, np.zeros(3), 0.0)
+        taus.append(ctrl.tau_s)
+        states.append(ctrl.core.planner.state)
+    north = [ctrl.reference.at(x).pos_ned_m[0] for x in taus]
+    # stopped keep_m short of where the corridor meets the box, to within 0.1 m (two path
+    # samples: measured 0.098 m with this perfect tracker)
+    assert max(north) < box_n - 0.6 - 0.5 + 0.15
+    assert "waiting" in states and "reversing" in states and states[-1] == "stopped"
+    assert abs(north[-1] - 4.0) < 0.1  # back at the hover point
+    assert ctrl.core.planner.events[-1][1] == "stopped"
