@@ -130,7 +130,9 @@ def write_markdown(rows: list[dict[str, Any]], out: Path, argv: list[str]) -> Pa
         "",
         "Time waiting counts every tick slower than 0.05 m/s while travelling; the start "
         "and after-hover speed ramps contribute about 1.1 s (path following) and 1.7 s "
-        "(trajectory) to every run, obstacle or not.",
+        "(trajectory) to every run, obstacle or not. In the plots the trajectory runs' "
+        "eta_trav is the speed of their reference clock (rate x nominal speed: it does not "
+        "drop on hovers, the reference itself holds there).",
         "",
         "## How the planner decides (gcs/offboard/guidance/travel_planner.py)",
         "",
