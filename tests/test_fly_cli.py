@@ -59,10 +59,13 @@ def test_fly_trajectory_controller_human_output(tmp_path, capsys):
 @pytest.mark.parametrize(
     "argv,message",
     [
-        (["fly", "nope.json"], "nope.json: no such mission file"),
-        (["fly", "MISSION", "--rate", "0"], "--rate must be within 1..500 Hz"),
-        (["fly", "MISSION", "--sim-speed", "-1"], "--sim-speed must be > 0"),
-        (["fly", "MISSION", "--in-process", "--world", "nowhere.json"], "no such world file"),
+        (["fly", "nope.json"], "mission: nope.json: no such file"),
+        (["fly", "MISSION", "--rate", "0"], "--rate: must be within 1..500 Hz"),
+        (["fly", "MISSION", "--sim-speed", "-1"], "--sim-speed: must be > 0"),
+        (["fly", "MISSION", "--in-process", "--world", "nowhere.json"],
+         "--world: nowhere.json: no such file"),
+        (["fly", "MISSION", "--in-process", "--vehicle", "nohexa"],
+         "--vehicle: unknown vehicle 'nohexa'; known: "),
     ],
 )
 def test_bad_arguments_exit_2_with_a_reason(tmp_path, capsys, argv, message):
@@ -79,5 +82,5 @@ def test_invalid_mission_is_refused_with_its_location(tmp_path, capsys):
     mission.write_text(json.dumps(bad))
     assert main(["fly", str(mission), "--in-process", "--json"]) == 2
     out = json.loads(capsys.readouterr().out)
-    assert out["outcome"] == "refused"
-    assert "segments[0]" in out["reason"] and "zero-length" in out["reason"]
+    assert out["ok"] is False and out["problems"][0]["loc"] == "segments[0].end"
+    assert "zero-length" in out["problems"][0]["msg"]

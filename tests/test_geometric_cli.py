@@ -42,19 +42,20 @@ def test_sim_run_gains_file_override(capsys, tmp_path: Path) -> None:
 
 
 @pytest.mark.parametrize(
-    ("argv", "message"),
+    ("argv", "loc", "message"),
     [
         (["--controller", "geometric", "--gains", "/no/such/gains.json"],
-         "--gains: /no/such/gains.json: cannot read gains file"),
-        (["--gains", "x.json"], "need --controller geometric or attitude-rate"),
-        (["--no-drag-ff"], "need --controller geometric or attitude-rate"),
-        (["--controller", "geometric", "--speed", "-1"], "--speed must be > 0"),
+         "--gains", "/no/such/gains.json: no such file"),
+        (["--gains", "x.json"], "--controller", "need --controller geometric or attitude-rate"),
+        (["--no-drag-ff"], "--controller", "need --controller geometric or attitude-rate"),
+        (["--controller", "geometric", "--speed", "-1"], "--speed", "must be > 0"),
     ],
 )  # fmt: skip
-def test_sim_run_geometric_bad_options(capsys, argv: list[str], message: str) -> None:
+def test_sim_run_geometric_bad_options(capsys, argv: list[str], loc: str, message: str) -> None:
     code, out = run_cli(capsys, *argv)
     assert code == 2
-    assert out["ok"] is False and message in out["error"]
+    assert out["ok"] is False and out["problems"][0]["loc"] == loc
+    assert message in out["problems"][0]["msg"]
 
 
 def test_sim_run_unknown_controller_is_an_argparse_error(capsys) -> None:

@@ -123,8 +123,8 @@ def test_cli_validate_lists_every_problem(capsys, tmp_path):
                            "--json")
     obj = json.loads(out)
     assert code == 1 and not obj["valid"]
-    assert {p["location"] for p in obj["problems"]} == {"segments[2].radius",
-                                                        "segments[1].duration_s"}
+    assert {p["loc"] for p in obj["problems"]} == {"segments[2].radius",
+                                                   "segments[1].duration_s"}
 
 
 def test_cli_field(capsys):
@@ -140,9 +140,9 @@ def test_cli_field(capsys):
     assert obj["vel_ned_m_s"] == pytest.approx(
         [-0.2 * math.sqrt(1 - g * g), -0.2 * g, 0.0], abs=1e-12)
     code, out, _ = run_cli(capsys, "mission", "field", f, "--at", "1,2", "--json")
-    assert code == 2 and "three numbers" in json.loads(out)["error"]
+    assert code == 2 and "three numbers" in json.loads(out)["problems"][0]["msg"]
     code, out, _ = run_cli(capsys, "mission", "field", f, "--at", "1,2,3", "--segment", "4")
-    assert code == 2 and "out of range" in json.loads(out)["error"]
+    assert code == 2 and "out of range" in json.loads(out)["problems"][0]["msg"]
 
 
 def test_cli_fly_kinematic(capsys):

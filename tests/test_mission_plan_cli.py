@@ -164,8 +164,8 @@ def test_a_home_at_a_pole_is_a_located_problem_not_a_crash(client, tmp_path: Pat
     f = write(tmp_path / "pole.plan", plan)
     rc, obj = run_json(capsys, ["mission", "import", str(f), "--json"])
     assert rc == 2 and obj["ok"] is False
-    assert obj["problems"][0]["location"] == "mission.plannedHomePosition"
-    assert "(-90, 90)" in obj["problems"][0]["message"]
+    assert obj["problems"][0]["loc"] == "mission.plannedHomePosition"
+    assert "(-90, 90)" in obj["problems"][0]["msg"]
     r = client.post("/api/missions/import", json=plan, headers=AUTH)
     assert r.status_code == 422
     assert r.json()["detail"][0]["location"] == "mission.plannedHomePosition"
@@ -175,7 +175,7 @@ def test_a_home_at_a_pole_is_a_located_problem_not_a_crash(client, tmp_path: Pat
     mission["home"] = {"lat_deg": -90.0, "lon_deg": 0.0, "alt_m": 0.0}
     mf = write(tmp_path / "pole.json", mission)
     rc, obj = run_json(capsys, ["mission", "export", str(mf), "--plan", "--json"])
-    assert rc == 2 and obj["problems"][0]["location"] == "home.lat_deg"
+    assert rc == 2 and obj["problems"][0]["loc"] == "home.lat_deg"
     client.put("/api/missions/pole", json=mission, headers=AUTH)
     r = client.get("/api/missions/pole/export", params={"format": "plan"}, headers=AUTH)
     assert r.status_code == 422
@@ -189,7 +189,7 @@ def test_a_home_at_a_pole_is_a_located_problem_not_a_crash(client, tmp_path: Pat
     assert r.status_code == 422 and r.json()["detail"][0]["loc"] == ["query", "lat"]
     rc, obj = run_json(capsys, ["mission", "export", str(mf), "--plan", "--home", "90,0,0",
                                 "--json"])
-    assert rc == 2 and obj["problems"][0]["location"] == "--home"
+    assert rc == 2 and obj["problems"][0]["loc"] == "--home"
 
 
 def test_coordinates_out_of_range_are_located(client, tmp_path: Path, capsys):
@@ -199,7 +199,7 @@ def test_coordinates_out_of_range_are_located(client, tmp_path: Path, capsys):
     f = write(tmp_path / "bad.plan", plan)
     rc, obj = run_json(capsys, ["mission", "import", str(f), "--json"])
     assert rc == 2
-    where = {p["location"]: p["message"] for p in obj["problems"]}
+    where = {p["loc"]: p["msg"] for p in obj["problems"]}
     assert "latitude must be in [-90, 90]" in where["mission.items[2].params[4]"]
     assert "longitude" in where["geoFence.polygons[0].polygon[1]"]
     r = client.post("/api/missions/import", json=plan, headers=AUTH)
@@ -211,21 +211,21 @@ def test_bad_files_exit_2_with_locations(tmp_path: Path, capsys):
     f = tmp_path / "broken.plan"
     f.write_text('{"fileType": "Plan",\n "mission": }')
     rc, obj = run_json(capsys, ["mission", "import", str(f), "--json"])
-    assert rc == 2 and obj["problems"][0]["location"] == "line 2 column 13"
+    assert rc == 2 and obj["problems"][0]["loc"] == "line 2 column 13"
     rc, obj = run_json(capsys, ["mission", "import", str(tmp_path / "none.plan"), "--json"])
-    assert rc == 2 and "cannot read the file" in obj["problems"][0]["message"]
+    assert rc == 2 and "cannot read the file" in obj["problems"][0]["msg"]
     # Converted but not a valid mission: plan speeds above the speed limit.
     plan = copy.deepcopy(qgc_plan())
     plan["mission"]["hoverSpeed"] = 15.0
     rc, obj = run_json(capsys, ["mission", "import", str(write(tmp_path / "fast.plan", plan)),
                                 "--use-plan-speeds", "--json"])
-    assert rc == 2 and obj["problems"][0]["location"] == "defaults.speed"
+    assert rc == 2 and obj["problems"][0]["loc"] == "defaults.speed"
     # An invalid mission cannot be exported.
     mission = json.loads((EXAMPLES / "thesis-circle.json").read_text())
     mission["segments"][0]["radius"] = -1
     rc, obj = run_json(capsys, ["mission", "export", str(write(tmp_path / "m.json", mission)),
                                 "--plan", "--json"])
-    assert rc == 2 and obj["problems"][0]["location"] == "segments[0].radius"
+    assert rc == 2 and obj["problems"][0]["loc"] == "segments[0].radius"
     # Text mode: the problems on stderr, nothing on stdout.
     assert main(["mission", "import", str(f)]) == 2
     captured = capsys.readouterr()

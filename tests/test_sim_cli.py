@@ -41,22 +41,40 @@ def test_sim_run_reports_a_collision_from_a_world_file(tmp_path, capsys):
     assert hit["position_ned_m"][0] == pytest.approx(3.0 - 0.3 - 0.24, abs=0.05)
 
 
-@pytest.mark.parametrize("args, message", [
-    (["--wind", "1,2"], "--wind: expected three finite numbers"),
-    (["--world", "/nonexistent/world.json"], "no such world file"),
-    (["--vehicle", "quadzilla"], "unknown vehicle 'quadzilla'"),
+@pytest.mark.parametrize("args, loc, message", [
+    (["--wind", "1,2"], "--wind", "--wind: expected three finite numbers"),
+    (["--world", "/nonexistent/world.json"], "--world", "/nonexistent/world.json: no such file"),
+    (["--vehicle", "quadzilla"], "--vehicle", "unknown vehicle 'quadzilla'; known: "),
 ])
-def test_sim_run_bad_input_says_what_is_wrong(args, message, capsys):
+def test_sim_run_bad_input_says_what_is_wrong(args, loc, message, capsys):
     code = main(["sim-run", str(EXAMPLES / "fig52-line.json"), "--json", *args])
     obj = json.loads(capsys.readouterr().out)
-    assert code == 2 and not obj["ok"]
-    assert message in obj["error"]
+    assert code == 2 and obj["ok"] is False
+    assert obj["problems"][0]["loc"] == loc and message in obj["problems"][0]["msg"]
+
+
+def test_an_unknown_vehicle_lists_the_known_ones(capsys):
+    from airframe.spec import available_vehicles
+
+    assert main(["sim-run", str(EXAMPLES / "fig52-line.json"), "--vehicle", "nohexa"]) == 2
+    err = capsys.readouterr().err
+    assert "unknown vehicle 'nohexa'; known: " + ", ".join(available_vehicles()) in err
 
 
 def test_sim_run_missing_mission_file(capsys):
     code = main(["sim-run", "/nonexistent/mission.json"])
     assert code == 2
     assert "mission.json" in capsys.readouterr().err
+
+
+def test_an_invalid_mission_is_bad_input_with_its_locations(tmp_path, capsys):
+    bad = json.loads((EXAMPLES / "fig52-line.json").read_text())
+    bad["segments"][0]["speed"] = -1.0
+    f = tmp_path / "bad.json"
+    f.write_text(json.dumps(bad))
+    assert main(["sim-run", str(f), "--json"]) == 2
+    obj = json.loads(capsys.readouterr().out)
+    assert obj["ok"] is False and obj["problems"][0]["loc"] == "segments[0].speed"
 
 
 def test_sim_run_text_output_via_the_console_script():

@@ -10,9 +10,11 @@ on this computer and sends body rates + collective thrust (SET_ATTITUDE_TARGET) 
 PX4's rate loop closes the inner loop. That stream belongs on the companion computer's wired
 link to the FCU: over a serial link at radio baud rates (<= 115200) it is refused.
 
-Exit status: 0 completed; 1 failed; 2 refused (bad mission, vehicle not ready, nothing
-answering) or bad arguments; 3 pilot took over; 4 failsafe (watchdog, stale telemetry);
-5 aborted by the operator (Ctrl-C once: abort to Hold; twice: stop the runner).
+Exit status (the `gcs` convention, gcs.cli.output): 0 completed; 1 the flight did not complete
+(failed, refused by the vehicle or nothing answering, pilot took over, failsafe, aborted by
+the operator: the summary's `outcome` says which); 2 bad input (a missing or invalid mission,
+world or gains file, an unknown vehicle, a bad option), before anything is flown. Ctrl-C once:
+abort to Hold; twice: stop the runner.
 """
 
 from __future__ import annotations
@@ -28,7 +30,16 @@ import time
 from pathlib import Path
 from typing import Any
 
-from gcs.cli.output import Progress, emit_json
+from gcs.cli.output import (
+    EXIT_FAILED,
+    EXIT_OK,
+    Progress,
+    emit_json,
+    emit_problems,
+    fail,
+    input_file_problem,
+    unknown_vehicle_problem,
+)
 from gcs.offboard.guidance.guards import SafetyLimits
 from gcs.offboard.guidance.guidance_loop import GuidanceConfig, YawPolicy
 from gcs.offboard.link_budget import (
@@ -54,13 +65,15 @@ from gcs.sim_launcher import SimLaunchError, SimProcess
 
 log = logging.getLogger(__name__)
 
+# Runner outcome -> exit status: every outcome but "completed" is a flight that did not
+# complete (1); bad input is refused before the runner starts (2).
 EXIT_CODES = {
-    "completed": 0,
-    "failed": 1,
-    "refused": 2,
-    "pilot-takeover": 3,
-    "failsafe": 4,
-    "aborted": 5,
+    "completed": EXIT_OK,
+    "failed": EXIT_FAILED,
+    "refused": EXIT_FAILED,
+    "pilot-takeover": EXIT_FAILED,
+    "failsafe": EXIT_FAILED,
+    "aborted": EXIT_FAILED,
 }
 DEFAULT_URL = "udpin://0.0.0.0:14540"
 DEFAULT_VEHICLE = "custom_hexa"
@@ -122,8 +135,10 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="fly a mission (velocity-field path following) through MAVSDK",
         description="Fly MISSION.json: preflight, arm, take off, fly to the path start, "
         "offboard path following, finish (land or hold per the mission).",
-        epilog="exit status: 0 completed, 1 failed, 2 refused/bad input, 3 pilot took over, "
-        "4 failsafe, 5 aborted. Ctrl-C once aborts to Hold; twice stops the runner.",
+        epilog="exit status: 0 completed; 1 the flight did not complete (failed, refused by "
+        "the vehicle, pilot took over, failsafe, aborted: the summary's outcome says which); "
+        "2 bad input (missing or invalid files, unknown vehicle, bad options). Ctrl-C once "
+        "aborts to Hold; twice stops the runner.",
     )
     p.add_argument("mission", type=Path, help="mission file (streamline.mission/1 JSON)")
     where = p.add_mutually_exclusive_group()
@@ -227,63 +242,64 @@ def _progress_line(st: RunnerStatus) -> str:
 
 def handler(args: argparse.Namespace) -> int:
     """Run `gcs fly`; returns the exit status."""
-    if args.rate is not None and not (math.isfinite(args.rate) and 1.0 <= args.rate <= 500.0):
-        sys.stderr.write(f"gcs fly: --rate must be within 1..500 Hz, got {args.rate}\n")
-        return 2
-    if not (math.isfinite(args.sim_speed) and args.sim_speed > 0.0):
-        sys.stderr.write(f"gcs fly: --sim-speed must be > 0, got {args.sim_speed}\n")
-        return 2
-    if not args.mission.is_file():
-        sys.stderr.write(f"gcs fly: {args.mission}: no such mission file\n")
-        return 2
-    if args.world is not None and not args.world.is_file():
-        sys.stderr.write(f"gcs fly: {args.world}: no such world file\n")
-        return 2
-    if args.gains is not None and args.controller != "attitude-rate":
-        sys.stderr.write("gcs fly: --gains needs --controller attitude-rate\n")
-        return 2
-    from airframe.spec import available_vehicles
-
-    if args.vehicle not in available_vehicles():
-        sys.stderr.write(
-            f"gcs fly: --vehicle: unknown vehicle {args.vehicle!r}; known: "
-            f"{', '.join(available_vehicles())}\n"
-        )
-        return 2
-    signing_problem = signing_link_problem(
-        None if args.in_process else (args.connect or DEFAULT_URL), args.signing_key)
-    if signing_problem is not None:
-        sys.stderr.write(f"gcs fly: {signing_problem}\n")
-        return 2
+    problems = _input_problems(args)
+    if problems:
+        return emit_problems("fly", problems, json_mode=args.json)
     controller: Any = args.controller
     if args.controller == "attitude-rate":
         if not (args.sim or args.in_process):
             problem = attitude_rate_link_problem(args.connect or DEFAULT_URL, _loop_rate_hz(args))
             if problem is not None:
-                sys.stderr.write(f"gcs fly: {problem}\n")
-                return 2
+                return fail("fly", "--controller", problem, json_mode=args.json)
         try:
             controller = attitude_rate_controller(args.vehicle, args.gains)
         except ValueError as e:  # VehicleSpecError, GainsError, ParamError
-            sys.stderr.write(f"gcs fly: {e}\n")
-            return 2
+            return fail("fly", "--gains" if args.gains else "--vehicle", str(e),
+                        json_mode=args.json)
     try:
         summary = asyncio.run(_fly(args, controller))
     except KeyboardInterrupt:
-        sys.stderr.write("gcs fly: interrupted\n")
-        return EXIT_CODES["aborted"]
+        return fail("fly", "flight", "interrupted", json_mode=args.json,
+                    code=EXIT_CODES["aborted"], outcome="aborted")
     except SimLaunchError as e:
-        reason = f"the simulator did not start: {e}"
-        if args.json:
-            emit_json({"outcome": "refused", "reason": reason})
-        else:
-            sys.stderr.write(f"gcs fly: {reason}\n")
-        return EXIT_CODES["refused"]
+        return fail("fly", "--sim", f"the simulator did not start: {e}", json_mode=args.json,
+                    code=EXIT_CODES["refused"], outcome="refused")
     if args.json:
         emit_json(summary)
     else:
         _print_summary(summary)
-    return EXIT_CODES.get(summary["outcome"], 1)
+    return EXIT_CODES.get(summary["outcome"], EXIT_FAILED)
+
+
+def _input_problems(args: argparse.Namespace) -> list[dict[str, str]]:
+    """Everything wrong with the arguments and input files, located (exit 2 if any)."""
+    from gcs.cli.output import as_problems, problem
+    from gcs.mission.io import load_mission
+    from gcs.mission.validation import MissionError
+
+    out: list[dict[str, str]] = []
+    if args.rate is not None and not (math.isfinite(args.rate) and 1.0 <= args.rate <= 500.0):
+        out.append(problem("--rate", f"must be within 1..500 Hz, got {args.rate}"))
+    if not (math.isfinite(args.sim_speed) and args.sim_speed > 0.0):
+        out.append(problem("--sim-speed", f"must be > 0, got {args.sim_speed}"))
+    if args.gains is not None and args.controller != "attitude-rate":
+        out.append(problem("--gains", "needs --controller attitude-rate"))
+    for path, loc in ((args.mission, "mission"), (args.world, "--world"),
+                      (args.gains, "--gains")):
+        if path is not None and (missing := input_file_problem(path, loc)) is not None:
+            out.append(missing)
+    if (vehicle := unknown_vehicle_problem(args.vehicle)) is not None:
+        out.append(vehicle)
+    signing_problem = signing_link_problem(
+        None if args.in_process else (args.connect or DEFAULT_URL), args.signing_key)
+    if signing_problem is not None:
+        out.append(problem("--signing-key", signing_problem))
+    if not out:
+        try:
+            load_mission(args.mission)
+        except MissionError as exc:
+            out.extend(as_problems(exc.problems, str(args.mission)))
+    return out
 
 
 def _loop_rate_hz(args: argparse.Namespace) -> float:

@@ -9,7 +9,15 @@ import sys
 from collections import Counter
 
 from gcs.cli import mission_plan_cmd
-from gcs.cli.output import Progress, emit_json
+from gcs.cli.output import (
+    EXIT_BAD_INPUT,
+    EXIT_FAILED,
+    Progress,
+    emit_json,
+    emit_problems,
+    fail,
+    input_file_problem,
+)
 from gcs.mission.field import field_at
 from gcs.mission.geometry import compile_path
 from gcs.mission.io import load_mission, mission_summary
@@ -70,15 +78,28 @@ def _parse_point(text: str) -> tuple[float, float, float]:
     return values  # type: ignore[return-value]
 
 
-def _fail(args: argparse.Namespace, message: str, code: int, problems=None) -> int:
-    if getattr(args, "json", False) or args.mission_command == "field":
-        obj = {"ok": False, "error": message}
-        if problems is not None:
-            obj["problems"] = [p.to_dict() for p in problems]
-        emit_json(obj)
-    else:
-        sys.stderr.write(f"gcs mission {args.mission_command}: {message}\n")
-    return code
+def _fail(args: argparse.Namespace, loc: str, message: str, code: int = EXIT_BAD_INPUT) -> int:
+    return fail(f"mission {args.mission_command}", loc, message, json_mode=_json(args),
+                code=code, file=str(args.file))
+
+
+def _json(args: argparse.Namespace) -> bool:
+    return bool(getattr(args, "json", False)) or args.mission_command == "field"
+
+
+def _invalid(args: argparse.Namespace, exc: MissionError, code: int) -> int:
+    """Every validation problem of the mission file, located; exit ``code``."""
+    return emit_problems(f"mission {args.mission_command}", exc.problems, json_mode=_json(args),
+                         code=code, source=str(args.file), file=str(args.file))
+
+
+def _unreadable(args: argparse.Namespace) -> int | None:
+    """Exit 2 (bad input) when the mission file cannot be read, else None."""
+    missing = input_file_problem(args.file, "file")
+    if missing is None:
+        return None
+    return emit_problems(f"mission {args.mission_command}", [missing], json_mode=_json(args),
+                         file=str(args.file))
 
 
 def _load(args: argparse.Namespace, limits: ValidationLimits | None = None) -> Mission:
@@ -86,22 +107,25 @@ def _load(args: argparse.Namespace, limits: ValidationLimits | None = None) -> M
 
 
 def cmd_validate(args: argparse.Namespace) -> int:
-    """Exit 0 with a one-line summary when valid, else every problem and exit 1."""
+    """Exit 0 with a one-line summary when valid; 1 with every problem when the mission is
+    not valid (the check failed); 2 when the file cannot be read or an option is bad."""
     try:
         limits = ValidationLimits(max_speed_m_s=args.max_speed,
                                   max_convergence_speed_m_s=args.max_speed,
                                   gap_tolerance_m=args.gap_tolerance)
     except ValueError as exc:
-        return _fail(args, str(exc), 2)
+        return _fail(args, "--max-speed/--gap-tolerance", str(exc))
+    if (code := _unreadable(args)) is not None:
+        return code
     try:
         mission = _load(args, limits)
     except MissionError as exc:
         if args.json:
-            emit_json({"ok": False, "file": args.file, "valid": False,
-                       "problems": [p.to_dict() for p in exc.problems]})
-        else:
-            sys.stdout.write(str(exc) + "\n")
-        return 1
+            return emit_problems("mission validate", exc.problems, json_mode=True,
+                                 code=EXIT_FAILED, source=str(args.file), file=args.file,
+                                 valid=False)
+        sys.stdout.write(str(exc) + "\n")
+        return EXIT_FAILED
     summary = mission_summary(mission)
     if args.json:
         emit_json({"ok": True, "file": args.file, "valid": True, "summary": summary,
@@ -123,11 +147,13 @@ def cmd_field(args: argparse.Namespace) -> int:
     try:
         point = _parse_point(args.at)
     except ValueError as exc:
-        return _fail(args, f"--at: {exc}", 2)
+        return _fail(args, "--at", str(exc))
+    if (code := _unreadable(args)) is not None:
+        return code
     try:
         mission = _load(args)
     except MissionError as exc:
-        return _fail(args, f"{args.file}: invalid mission", 1, exc.problems)
+        return _invalid(args, exc, EXIT_BAD_INPUT)
     path = compile_path(mission)
     if args.segment is None:
         index, _ = path.nearest_segment(point)
@@ -135,8 +161,8 @@ def cmd_field(args: argparse.Namespace) -> int:
     else:
         index, chosen = args.segment, "given"
         if not 0 <= index < len(path):
-            return _fail(args, f"--segment: {index} is out of range (the mission has "
-                         f"{len(path)} segments, 0..{len(path) - 1})", 2)
+            return _fail(args, "--segment", f"{index} is out of range (the mission has "
+                         f"{len(path)} segments, 0..{len(path) - 1})")
     seg = path.segments[index]
     sample = field_at(seg, point)
     out = {"ok": True, "file": args.file, "at": list(point), "segment_index": index,
@@ -154,18 +180,17 @@ def cmd_fly_kinematic(args: argparse.Namespace) -> int:
         try:
             start = _parse_point(args.start)
         except ValueError as exc:
-            return _fail(args, f"--start: {exc}", 2)
+            return _fail(args, "--start", str(exc))
     if not (math.isfinite(args.dt) and args.dt > 0.0):
-        return _fail(args, f"--dt must be > 0, got {args.dt}", 2)
+        return _fail(args, "--dt", f"must be > 0, got {args.dt}")
     if args.max_time is not None and not (math.isfinite(args.max_time) and args.max_time > 0):
-        return _fail(args, f"--max-time must be > 0, got {args.max_time}", 2)
+        return _fail(args, "--max-time", f"must be > 0, got {args.max_time}")
+    if (code := _unreadable(args)) is not None:
+        return code
     try:
         mission = _load(args)
     except MissionError as exc:
-        if args.json:
-            return _fail(args, f"{args.file}: invalid mission", 1, exc.problems)
-        sys.stdout.write(str(exc) + "\n")
-        return 1
+        return _invalid(args, exc, EXIT_BAD_INPUT)
     progress = Progress(1.0, label=f"flying {mission.name!r}", enabled=not args.json)
 
     def on_step(t_s: float, out) -> None:
@@ -179,7 +204,7 @@ def cmd_fly_kinematic(args: argparse.Namespace) -> int:
     summary = result.summary()
     if args.json:
         emit_json({"ok": True, "file": args.file, **summary})
-        return 0 if result.ended != "timeout" else 1
+        return 0 if result.ended != "timeout" else EXIT_FAILED
     planned = {i: s.duration_s for i, s in enumerate(mission.segments) if s.type == "hover"}
     lines = [
         f"{mission.name}: {result.ended} after {result.duration_s:.2f} s "
@@ -197,4 +222,4 @@ def cmd_fly_kinematic(args: argparse.Namespace) -> int:
     fp = result.final_pos_ned_m
     lines.append(f"final position [m NED]: ({fp[0]:.3f}, {fp[1]:.3f}, {fp[2]:.3f})")
     sys.stdout.write("\n".join(lines) + "\n")
-    return 0 if result.ended != "timeout" else 1
+    return 0 if result.ended != "timeout" else EXIT_FAILED

@@ -7,7 +7,7 @@
 Without --out the converted document goes to stdout; with --json one JSON object is printed
 (`ok`, the document, the origin, the notes). Exit status: 0 converted; 2 bad input (the file
 cannot be read or converted, or the mission is not valid), with every problem and its
-location (`problems`: [{"location", "message"}]).
+location (`problems`: [{"loc", "msg"}], the `gcs` --json error shape of gcs.cli.output).
 """
 
 from __future__ import annotations
@@ -20,15 +20,12 @@ from typing import Any
 
 from common.atomic_write import atomic_write_text
 from contract.geodetic import GeodeticError, parse_origin
-from gcs.cli.output import emit_json
+from gcs.cli.output import EXIT_BAD_INPUT, EXIT_OK, emit_json, emit_problems
 from gcs.mission.io import load_mission, mission_to_dict
 from gcs.mission.plan_export import export_origin, mission_to_plan
 from gcs.mission.plan_format import PlanFormatError
 from gcs.mission.plan_import import import_plan, plan_from_json
 from gcs.mission.validation import Problem, ProblemsError
-
-EXIT_OK = 0
-EXIT_BAD_INPUT = 2
 
 
 def register(msub: argparse._SubParsersAction) -> None:
@@ -60,16 +57,8 @@ def register(msub: argparse._SubParsersAction) -> None:
 def _fail(args: argparse.Namespace, command: str, problems: list[Problem],
           source: str | None = None) -> int:
     """Report every problem (one JSON object with --json, else lines on stderr); exit 2."""
-    head = f"{source}: " if source else ""
-    n = len(problems)
-    error = f"{head}{n} problem{'s' if n != 1 else ''}: " + "; ".join(map(str, problems))
-    if args.json:
-        emit_json({"ok": False, "file": str(args.file), "error": error,
-                   "problems": [p.to_dict() for p in problems]})
-    else:
-        lines = [f"gcs mission {command}: {head}{n} problem{'s' if n != 1 else ''}"]
-        sys.stderr.write("\n".join(lines + [f"  {p}" for p in problems]) + "\n")
-    return EXIT_BAD_INPUT
+    return emit_problems(f"mission {command}", problems, json_mode=args.json,
+                         code=EXIT_BAD_INPUT, source=source, file=str(args.file))
 
 
 def _read_text(path: Path) -> str:

@@ -15,7 +15,17 @@ import math
 import sys
 from typing import Any
 
-from gcs.cli.output import Progress, emit_json
+from gcs.cli.output import (
+    EXIT_BAD_INPUT,
+    EXIT_FAILED,
+    Progress,
+    emit_json,
+    emit_problems,
+    fail,
+    format_length_m,
+    input_file_problem,
+    unknown_vehicle_problem,
+)
 from gcs.mission.io import load_mission
 from gcs.mission.validation import MissionError
 from gcs.offboard.controllers.registry import GEOMETRIC as GEOMETRIC_CONTROLLERS
@@ -34,6 +44,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         "fly the velocity field with the chosen controller on the simulator in lockstep, "
         "then land or hold; prints duration, RMS/max cross-track error against truth and "
         "collisions.",
+        epilog="exit status: 0 completed without collision, 1 not completed or a collision, "
+        "2 bad input (a missing file, an invalid mission, an unknown vehicle).",
     )
     p.add_argument("mission", metavar="MISSION.json")
     p.add_argument("--vehicle", default="custom_hexa", help="vehicle spec (default custom_hexa)")
@@ -108,12 +120,8 @@ def _parse_vec(text: str) -> tuple[float, float, float]:
     return values  # type: ignore[return-value]
 
 
-def _fail(args: argparse.Namespace, message: str, code: int) -> int:
-    if args.json:
-        emit_json({"ok": False, "error": message})
-    else:
-        sys.stderr.write(f"gcs sim-run: {message}\n")
-    return code
+def _fail(args: argparse.Namespace, loc: str, message: str, code: int = EXIT_BAD_INPUT) -> int:
+    return fail("sim-run", loc, message, json_mode=args.json, code=code)
 
 
 def _summary(args: argparse.Namespace, mission: Any, result: Any) -> dict[str, Any]:
@@ -125,8 +133,8 @@ def _summary(args: argparse.Namespace, mission: Any, result: Any) -> dict[str, A
         "complete": result.completed,
         "duration_s": round(result.follow_time_s, 3),
         "total_s": round(result.sim_time_s, 3),
-        "rms_xte_m": round(result.cross_track_rms_m, 4),
-        "max_xte_m": round(result.cross_track_max_m, 4),
+        "rms_xte_m": round(result.cross_track_rms_m, 6),  # 1 um: a 0.4 mm RMS keeps 3 digits
+        "max_xte_m": round(result.cross_track_max_m, 6),
         "landed": result.landed,
         "events": [
             {"t_s": round(e.t_s, 3), "kind": e.kind, "detail": e.detail} for e in result.events
@@ -157,8 +165,8 @@ def _print_text(args: argparse.Namespace, mission: Any, result: Any, gains: str 
     out.write(f"complete       {'yes' if result.completed else 'NO'}\n")
     out.write(f"path duration  {result.follow_time_s:.1f} s (whole run "
               f"{result.sim_time_s:.1f} s)\n")  # fmt: skip
-    out.write(f"cross-track    RMS {100 * result.cross_track_rms_m:.1f} cm, "
-              f"max {100 * result.cross_track_max_m:.1f} cm (truth)\n")  # fmt: skip
+    out.write(f"cross-track    RMS {format_length_m(result.cross_track_rms_m)}, "
+              f"max {format_length_m(result.cross_track_max_m)} (truth)\n")  # fmt: skip
     if result.collision_events:
         for e in result.collision_events:
             n, ea, d = e.position_ned_m
@@ -177,12 +185,26 @@ def cmd_sim_run(args: argparse.Namespace) -> int:
     from sim_bridge.jsbsim_model import ModelMismatchError
     from sim_bridge.world import World, WorldError, load_world
 
+    geometric = args.controller in GEOMETRIC_CONTROLLERS
+    if not geometric and (args.gains is not None or args.no_field_ff or args.no_drag_ff):
+        return _fail(
+            args,
+            "--controller",
+            "--gains/--no-field-ff/--no-drag-ff need --controller geometric or attitude-rate",
+        )
+    missing = [p for p in (input_file_problem(args.mission, "MISSION.json"),
+                           args.world and input_file_problem(args.world, "--world"),
+                           args.gains and input_file_problem(args.gains, "--gains"),
+                           unknown_vehicle_problem(args.vehicle)) if p]
+    if missing:
+        return emit_problems("sim-run", missing, json_mode=args.json)
     try:
         mission = load_mission(args.mission)
     except MissionError as exc:
-        return _fail(args, str(exc), 2)
+        return emit_problems("sim-run", exc.problems, json_mode=args.json,
+                             source=str(args.mission))
     except (OSError, ValueError) as exc:
-        return _fail(args, f"{args.mission}: {exc}", 2)
+        return _fail(args, "MISSION.json", f"{args.mission}: {exc}")
     try:
         if args.world is not None:
             world = load_world(args.world)
@@ -191,22 +213,15 @@ def cmd_sim_run(args: argparse.Namespace) -> int:
         else:
             world = World()
     except (WorldError, ValueError) as exc:
-        return _fail(args, str(exc), 2)
-    geometric = args.controller in GEOMETRIC_CONTROLLERS
-    if not geometric and (args.gains is not None or args.no_field_ff or args.no_drag_ff):
-        return _fail(
-            args,
-            "--gains/--no-field-ff/--no-drag-ff need --controller geometric or attitude-rate",
-            2,
-        )
+        return _fail(args, "--world" if args.world is not None else "--wind", str(exc))
     if args.speed is not None and not (math.isfinite(args.speed) and args.speed > 0):
-        return _fail(args, f"--speed must be > 0 with --controller {args.controller}", 2)
+        return _fail(args, "--speed", f"must be > 0 with --controller {args.controller}")
     gains = None
     if geometric:
         try:
             gains = gains_for_vehicle(args.vehicle, args.gains)
         except GainsError as exc:
-            return _fail(args, f"--gains: {exc}", 2)
+            return _fail(args, "--gains", str(exc))
     bar = Progress(total=1.0, label="sim-run", enabled=not args.json)
 
     def progress(done_s: float, total_s: float) -> None:
@@ -231,14 +246,14 @@ def cmd_sim_run(args: argparse.Namespace) -> int:
         )
     except (VehicleSpecError, ModelMismatchError) as exc:
         bar.close()
-        return _fail(args, str(exc), 2)
+        return _fail(args, "--vehicle", str(exc))
     except InProcessFlightError as exc:
         bar.close()
-        return _fail(args, str(exc), 1)
+        return _fail(args, "flight", str(exc), EXIT_FAILED)
     bar.close()
     if args.json:
         emit_json(_summary(args, mission, result))
     else:
         _print_text(args, mission, result, (args.gains or f"preset {args.vehicle}")
                     if geometric else None)  # fmt: skip
-    return 0 if result.completed and not result.collisions else 1
+    return 0 if result.completed and not result.collisions else EXIT_FAILED
