@@ -171,3 +171,34 @@ def test_cli_budget_reports_what_does_not_fit_and_bad_arguments(capsys):
     assert "must be in (0, 1], got 1.5" in capsys.readouterr().err
     assert gcs_main(["link", "budget", "--baud", "2400"]) == 2
     assert "raise the baud rate or the share" in capsys.readouterr().err
+
+
+def test_cli_budget_counts_mavsdk_offboard_resend_by_default(capsys):
+    """MAVSDK re-sends the last setpoint at 20 Hz (offboard_impl.h SEND_INTERVAL_S = 0.05):
+    the default uplink is 10 + 20 Hz x 65 B = 1950 B/s, 39.6 % of 57600 baud with the
+    heartbeat, RADIO_STATUS and the reserve; the air 62.0 %. --resend-floor 0: 17.0 %."""
+    assert gcs_main(["link", "budget", "--baud", "57600", "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    sp = data["uplink"]["streams"][2]
+    assert sp["rate_hz"] == 30.0 and sp["bytes_s"] == 1950.0
+    assert data["uplink"]["total_bytes_s"] == pytest.approx(2280.0)
+    assert data["uplink"]["total_bytes_s"] / 5760.0 == pytest.approx(0.396, abs=5e-4)
+    assert data["air_utilisation"] == pytest.approx(0.620, abs=5e-4)
+    assert data["resend_floor_hz"] == 20.0
+    assert gcs_main(["link", "budget", "--resend-floor", "0", "--json"]) == 0
+    bare = json.loads(capsys.readouterr().out)
+    assert bare["uplink"]["total_bytes_s"] / 5760.0 == pytest.approx(0.170, abs=5e-4)
+    # ... and the text output and --help say so
+    assert gcs_main(["link", "budget"]) == 0
+    assert "20 Hz MAVSDK offboard re-send" in capsys.readouterr().out
+    with pytest.raises(SystemExit):
+        gcs_main(["link", "budget", "--help"])
+    helptext = " ".join(capsys.readouterr().out.split())
+    assert "counts MAVSDK's offboard re-send by default" in helptext
+    assert "(default 20: MAVSDK offboard's timer" in helptext
+
+
+def test_cli_budget_bad_input_is_the_problems_shape_under_json(capsys):
+    assert gcs_main(["link", "budget", "--baud", "2400", "--json"]) == 2
+    obj = json.loads(capsys.readouterr().out)
+    assert obj["ok"] is False and "raise the baud rate or the share" in obj["problems"][0]["msg"]

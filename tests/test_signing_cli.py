@@ -26,7 +26,7 @@ def test_keygen_creates_a_0600_key_and_prints_only_its_id(tmp_path, capsys):
     out = json.loads(capsys.readouterr().out)
     key, _ = load_key_file(path)
     assert stat.S_IMODE(path.stat().st_mode) == 0o600
-    assert out == {"file": str(path), "key_id": key_id(key)}
+    assert out == {"ok": True, "file": str(path), "key_id": key_id(key)}
     assert key.hex() not in json.dumps(out)
     assert main(["link", "keygen", str(path)]) == 2
     assert "not overwriting" in capsys.readouterr().err
@@ -40,7 +40,8 @@ def test_keygen_creates_a_0600_key_and_prints_only_its_id(tmp_path, capsys):
         (["fly", "MISSION", "--connect", "serial:///dev/ttyUSB0:57600", "--signing-key", "KEY"],
          "udpin://HOST:PORT or udpout://HOST:PORT"),
         (["fly", "MISSION", "--signing-key", "OPEN"], "chmod 600"),
-        (["serve", "--signing-key", "KEY"], "--signing-key needs --connect"),
+        (["serve", "--signing-key", "KEY"], "--signing-key: needs --connect URL or --sim"),
+        (["serve", "--sim", "--signing-key", "OPEN"], "chmod 600"),
         (["params", "diff", "custom_hexa", "--signing-key", "MISSING", "--timeout", "1"],
          "cannot read signing key"),
     ],

@@ -139,3 +139,55 @@ def test_setup_signing_provisions_a_key_then_only_signed_commands_act(tmp_path):
             peer.close()
     assert load_key_file(key_file)[0] == key
     assert stat.S_IMODE(key_file.stat().st_mode) == 0o600
+
+
+async def _until(predicate, timeout_s: float, step_s: float = 0.05) -> bool:
+    """Poll ``predicate`` every step_s until it holds or timeout_s [s] passed."""
+    import asyncio
+
+    deadline = time.monotonic() + timeout_s
+    for _ in range(int(timeout_s / step_s) + 1):
+        if predicate() or time.monotonic() > deadline:
+            break
+        await asyncio.sleep(step_s)
+    return bool(predicate())
+
+
+async def test_gcs_serve_sim_with_a_signing_key_flies_the_embedded_simulator_signed(tmp_path):
+    """`gcs serve --sim --signing-key FILE` (serve_cmd.signed_sim_flight): the embedded
+    simulator gets the key (MAV_SIGN_CFG 1: it handles only signed commands) and the web
+    app's MAVSDK reaches it through a SigningProxy, so its heartbeat verifies and its arm is
+    accepted; nothing is dropped; the key appears in no counter or URL."""
+    import asyncio
+
+    from gcs.cli.serve_cmd import signed_sim_flight
+    from gcs.web.settings import WebSettings
+
+    key_file = tmp_path / "link.key"
+    key = create_key_file(key_file)
+    flight = signed_sim_flight(key_file)(WebSettings(sim=True))
+    assert flight.sim is not None and flight.sim.signed
+    await flight.start()
+    try:
+        assert flight.sim.running, flight.sim.exit_reason()
+        assert flight.url and flight.url != flight.sim._proc.url  # MAVSDK talks to the proxy
+        vehicle = flight.vehicle
+        t0 = time.monotonic()
+        assert await _until(lambda: flight.connected_once, 20.0), flight.connect_error
+        armed_at = None
+        while armed_at is None and time.monotonic() - t0 < 40.0:  # preflight: EKF, GPS
+            try:
+                await vehicle.arm()
+                armed_at = time.monotonic()
+            except Exception:  # VehicleError while the simulator's preflight is not ready
+                await asyncio.sleep(0.5)
+        assert armed_at is not None, "a signed arm was never accepted"
+        assert await _until(lambda: vehicle.snapshot().armed, 3.0)
+        await vehicle.disarm()
+        c = flight.sim.signing_counters()
+        assert c["to_vehicle"] > 10 and c["to_mavsdk"] > 50, c
+        assert c["dropped_unsigned"] == c["dropped_bad_signature"] == c["dropped_replayed"] == 0
+        assert key.hex() not in json.dumps(c) + flight.url
+    finally:
+        await flight.stop()
+    assert not flight.sim.running

@@ -9,7 +9,7 @@ import sys
 import threading
 from pathlib import Path
 
-from gcs.cli.output import emit_json
+from gcs.cli.output import EXIT_FAILED, emit_json, fail
 from gcs.offboard.link_budget import (
     ATTITUDE_RATE_SETPOINT_MESSAGE,
     DEFAULT_SHARE,
@@ -18,6 +18,14 @@ from gcs.offboard.link_budget import (
     LinkBudgetError,
     link_budget,
 )
+
+# MAVSDK's offboard plugin re-sends the last setpoint on its own timer: SEND_INTERVAL_S = 0.05
+# (20 Hz) in src/mavsdk/plugins/offboard/offboard_impl.h, armed by add_call_every in every
+# set_*() of offboard_impl.cpp. A set_*() of the same kind calls reset_call_every, yet over the
+# emulated radio the GCS's 10 Hz stream measured 1470-1870 B/s on the air (22-29 Hz x 65 B,
+# docs/radio.md), more than max(10, 20) Hz: the budget counts controller rate + 20 Hz, the
+# bound that covers what was measured.
+MAVSDK_OFFBOARD_RESEND_HZ = 20.0
 
 SETPOINT_KINDS = {
     "velocity": VELOCITY_SETPOINT_MESSAGE,
@@ -70,7 +78,15 @@ def register(sub: argparse._SubParsersAction) -> None:
         "budget",
         help="bytes/s per message up and down vs the radio's capacity",
         description="The telemetry rate plan (SET_MESSAGE_INTERVAL rates) that keeps the "
-        "downlink under --share of baud/10, and the uplink cost of the setpoint stream.",
+        "downlink under --share of baud/10, and the uplink cost of the setpoint stream. The "
+        "uplink counts MAVSDK's offboard re-send by default: MAVSDK (the GCS's transport) "
+        "sends every new setpoint at once and re-sends the last one on its own "
+        f"{MAVSDK_OFFBOARD_RESEND_HZ:g} Hz timer, so the air carries --setpoint-rate + "
+        f"--resend-floor (default {MAVSDK_OFFBOARD_RESEND_HZ:g} Hz; measured over the emulated "
+        "radio at 10 Hz: 22-29 Hz, 1470-1870 B/s). Give --resend-floor 0 for a transport "
+        "that sends only what the controller sends.",
+        epilog="exit status: 0 the plan fits, 1 it does not fit, 2 bad input (the budget "
+        "cannot hold even the floor rates).",
     )
     b.add_argument("--baud", type=_positive_int, default=57600, help="serial baud (8N1)")
     b.add_argument("--share", type=_share, default=DEFAULT_SHARE, help="max share of capacity")
@@ -81,8 +97,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     b.add_argument(
         "--resend-floor",
         type=_non_negative_float,
-        default=0.0,
-        help="setpoint rate a transport re-sends at anyway [Hz] (MAVSDK offboard: 20)",
+        default=MAVSDK_OFFBOARD_RESEND_HZ,
+        metavar="HZ",
+        help="rate at which the transport re-sends the last setpoint on top of "
+        f"--setpoint-rate [Hz] (default {MAVSDK_OFFBOARD_RESEND_HZ:g}: MAVSDK offboard's "
+        "timer, counted by default; 0: no re-send)",
     )
     b.add_argument("--air-rate", type=_positive_float, default=64.0, help="air rate [kbit/s]")
     b.add_argument("--ecc", action="store_true", help="Golay ECC on (halves air throughput)")
@@ -109,10 +128,9 @@ def _keygen(args: argparse.Namespace) -> int:
     try:
         key = create_key_file(args.file)
     except (SigningKeyError, OSError) as e:
-        sys.stderr.write(f"gcs link keygen: {e}\n")
-        return 2
+        return fail("link keygen", "FILE", str(e), json_mode=args.json)
     if args.json:
-        emit_json({"file": str(args.file), "key_id": key_id(key)})
+        emit_json({"ok": True, "file": str(args.file), "key_id": key_id(key)})
     else:
         print(f"{args.file}: new signing key {key_id(key)} (mode 0600)")
     return 0
@@ -226,11 +244,10 @@ def _budget(args: argparse.Namespace) -> int:
             payload_bytes=_pymavlink_payload_sizes(),
         )
     except LinkBudgetError as exc:
-        print(f"gcs link budget: error: {exc}", file=sys.stderr)
-        return 2
+        return fail("link budget", "--baud/--share", str(exc), json_mode=args.json)
     if args.json:
-        emit_json(budget.as_dict())
-        return 0 if budget.fits else 1
+        emit_json({"ok": True, "resend_floor_hz": args.resend_floor, **budget.as_dict()})
+        return 0 if budget.fits else EXIT_FAILED
     for plan in (budget.downlink, budget.uplink):
         print(
             f"{plan.direction}: {plan.total_bytes_s:.0f} B/s of {plan.capacity_bytes_s:.0f} B/s "
@@ -247,7 +264,11 @@ def _budget(args: argparse.Namespace) -> int:
             f"air: {budget.air_bytes_s:.0f} B/s of {budget.air_capacity_bytes_s:.0f} B/s shared "
             f"({budget.air_utilisation:.1%})"
         )
-    return 0 if budget.fits else 1
+    if args.resend_floor > 0:
+        print(f"(uplink setpoints: {args.setpoint_rate:g} Hz from the controller + "
+              f"{args.resend_floor:g} Hz MAVSDK offboard re-send; --resend-floor 0 to leave "
+              "it out)")
+    return 0 if budget.fits else EXIT_FAILED
 
 
 def _radio_sim(args: argparse.Namespace) -> int:
@@ -270,8 +291,7 @@ def _radio_sim(args: argparse.Namespace) -> int:
         emulator = RadioEmulator(config, args.link_a, args.link_b)
         emulator.start()
     except (ValueError, OSError) as exc:
-        print(f"gcs radio-sim: error: {exc}", file=sys.stderr)
-        return 2
+        return fail("radio-sim", "radio", str(exc), json_mode=args.json)
     paths = f"vehicle (A): {emulator.path_a}\nground  (B): {emulator.path_b}"
     print(paths, file=sys.stderr if args.json else sys.stdout, flush=True)
     done = threading.Event()

@@ -4,6 +4,7 @@
     gcs serve --connect udpin://0.0.0.0:14540
     gcs serve                           # editor only, no vehicle
     gcs serve --connect udpin://127.0.0.1:14540 --signing-key link.key   # signed link
+    gcs serve --sim --signing-key link.key   # the embedded simulator, signed with the same key
 
 Prints the address to open, with its access token (like Jupyter). Ctrl-C stops the server
 and, through the app's lifespan, the mission runner, the vehicle link and the simulator.
@@ -19,6 +20,8 @@ import sys
 from pathlib import Path
 
 from pydantic import ValidationError
+
+from gcs.cli.output import fail
 
 TOKEN_ENV = "GCS_TOKEN"
 
@@ -57,6 +60,19 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run_serve)
 
 
+def signed_sim_flight(key_file: Path):
+    """The app's flight factory for `--sim --signing-key FILE`: the embedded simulator gets
+    the key (gcs.web.sim_child: it signs, and handles only signed frames) and the app flies
+    it through a SigningProxy with the same key."""
+    from gcs.web.flight import FlightService
+
+    def make(settings):
+        return FlightService(sim=True, loop_rate_hz=settings.loop_rate_hz,
+                             sim_args=("--signing-key", str(key_file)))
+
+    return make
+
+
 def _bind(host: str, port: int) -> socket.socket:
     family = socket.AF_INET6 if ":" in host else socket.AF_INET
     sock = socket.socket(family, socket.SOCK_STREAM)
@@ -77,17 +93,20 @@ def run_serve(args: argparse.Namespace) -> int:
 
     token = args.token or os.environ.get(TOKEN_ENV) or None
     signing_proxy = None
+    flight_factory = None
     if args.signing_key is not None:
-        if not args.connect:
-            sys.stderr.write("gcs serve: --signing-key needs --connect URL (for a signed "
-                             "simulator: gcs sim --signing-key FILE, then --connect)\n")
-            return 2
-        problem = signing_link_problem(args.connect, args.signing_key)
+        if not (args.connect or args.sim):
+            return fail("serve", "--signing-key", "needs --connect URL or --sim",
+                        json_mode=False)
+        # --sim: only the key is checked here (the simulator's port is chosen at start)
+        problem = signing_link_problem(args.connect or "udpin://127.0.0.1:14540", args.signing_key)
         if problem is not None:
-            sys.stderr.write(f"gcs serve: {problem}\n")
-            return 2
-        # the key stays in this process: the app (and the browser) only see the proxy's URL
-        args.connect, signing_proxy = start_signing_link(args.connect, args.signing_key)
+            return fail("serve", "--signing-key", problem, json_mode=False)
+        if args.sim:
+            flight_factory = signed_sim_flight(args.signing_key)
+        else:
+            # the key stays in this process: the app (and the browser) see the proxy's URL
+            args.connect, signing_proxy = start_signing_link(args.connect, args.signing_key)
     try:
         sock = _bind(args.host, args.port)
     except OSError as e:
@@ -117,7 +136,7 @@ def run_serve(args: argparse.Namespace) -> int:
             where = ".".join(str(x) for x in err["loc"])
             sys.stderr.write(f"gcs serve: {where}: {err['msg']}\n")
         return 2
-    app = create_app(settings)
+    app = create_app(settings, flight_factory) if flight_factory else create_app(settings)
     config = uvicorn.Config(
         app,
         log_level="info" if args.verbose else "warning",
@@ -128,6 +147,8 @@ def run_serve(args: argparse.Namespace) -> int:
     server = uvicorn.Server(config)
 
     vehicle = "simulated vehicle" if args.sim else (args.connect or "no vehicle (editor only)")
+    if args.signing_key is not None:
+        vehicle += " over a signed MAVLink link"
     print(f"Streamline GCS serving {vehicle}")
     if not settings.binds_loopback:
         print(f"WARNING: listening on {args.host}: other machines can reach this server; "

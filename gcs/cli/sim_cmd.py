@@ -1,13 +1,26 @@
 """`gcs sim`: run the simulated vehicle on MAVLink like PX4 SITL (same options as
-``python -m sim_bridge``)."""
+``python -m sim_bridge``).
+
+Bad input (a missing --world/--params/--signing-key file, an unknown vehicle, a bad --home, a
+port in use) exits 2 before anything is served, with the `gcs` --json error shape; with --json
+the link counters are printed on exit as one JSON object.
+"""
 
 from __future__ import annotations
 
 import argparse
-import contextlib
-import io
+import logging
+import signal
+import sys
 
-from gcs.cli.output import emit_json
+from gcs.cli.output import (
+    EXIT_OK,
+    emit_json,
+    emit_problems,
+    fail,
+    input_file_problem,
+    unknown_vehicle_problem,
+)
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -19,22 +32,37 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="run the simulated vehicle as a MAVLink endpoint (UDP 14540/14550 like PX4 SITL)",
         description="Simulated PX4 multirotor speaking MAVLink 2: offboard API on UDP 14540+I, "
         "ground station on 14550+I, optional serial device.",
+        epilog="exit status: 0 served until stopped, 2 bad input (files, vehicle, options).",
     )
     add_bridge_arguments(p)
     p.set_defaults(func=_run)
 
 
 def _run(args: argparse.Namespace) -> int:
-    from sim_bridge.__main__ import run_from_args
+    from contract.geodetic import GeodeticError
+    from sim_bridge.__main__ import config_from_args
+    from sim_bridge.mavlink import BridgeConfigError, MavlinkBridge
 
-    if not args.json:
-        return run_from_args(args)
-    # --json: the bridge's own JSON line is captured and re-emitted through emit_json.
-    buf = io.StringIO()
-    with contextlib.redirect_stdout(buf):
-        code = run_from_args(args)
-    import json
-
-    text = buf.getvalue().strip().splitlines()
-    emit_json(json.loads(text[-1]) if text else {"exit_code": code})
-    return code
+    problems = [p for p in (
+        args.world and input_file_problem(args.world, "--world"),
+        args.params and input_file_problem(args.params, "--params"),
+        args.signing_key and input_file_problem(args.signing_key, "--signing-key"),
+        unknown_vehicle_problem(args.vehicle),
+    ) if p]
+    if problems:
+        return emit_problems("sim", problems, json_mode=args.json)
+    logging.basicConfig(level=getattr(logging, args.log_level),
+                        format="%(asctime)s %(levelname)s %(name)s: %(message)s",
+                        stream=sys.stderr, force=True)
+    try:
+        bridge = MavlinkBridge(config_from_args(args))
+    except (BridgeConfigError, GeodeticError, ValueError, OSError) as exc:
+        return fail("sim", "sim", str(exc), json_mode=args.json)
+    signal.signal(signal.SIGTERM, lambda *_: bridge.stop())
+    try:
+        bridge.run(duration_s=args.duration)
+    except KeyboardInterrupt:
+        logging.getLogger("sim_bridge").info("interrupted")
+    if args.json:
+        emit_json({"ok": True, **bridge.stats()})
+    return EXIT_OK
