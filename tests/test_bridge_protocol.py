@@ -60,8 +60,8 @@ def test_commands_acked_unknown_unsupported_wrong_target_ignored_modes(bridge_an
     _bridge, peer = bridge_and_gcs
     ack = peer.command(31337)
     assert ack.result == mavlink.MAV_RESULT_UNSUPPORTED
-    assert peer.command(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1, target_system=7,
-                        timeout_s=1.0) is None, "a command for another system must be ignored"
+    ack = peer.command(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1, target_system=7, timeout_s=1.0)
+    assert ack.result == mavlink.MAV_RESULT_FAILED, "PX4 ACKs another system's command FAILED"
     # disarmed, PX4 accepts any mode (UserModeIntention.cpp); arming checks what it needs:
     # Position without manual control input is refused at arming, with a reason
     ack = peer.command(mavlink.MAV_CMD_DO_SET_MODE, 1, 3, 0)
@@ -120,7 +120,7 @@ def test_message_interval_stop_restore_and_get(bridge_and_gcs):
     assert iv.interval_us == 20000
     assert peer.wait_for("ODOMETRY", 1.0) is not None
     ack = peer.command(mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, 12345, 100000)
-    assert ack.result == mavlink.MAV_RESULT_UNSUPPORTED
+    assert ack.result == mavlink.MAV_RESULT_FAILED  # PX4: set_message_interval -> PX4_ERROR
 
 
 def _param_value(peer: MavPeer, name: str, timeout_s: float = 2.0):

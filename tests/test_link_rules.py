@@ -101,24 +101,60 @@ def _send_command(peer: MavPeer, command: int, *params: float, target_system: in
                                                    0, *p))
 
 
+def _ack(peer: MavPeer, command: int):
+    return peer.wait_for("COMMAND_ACK", 1.5, lambda m: m.command == command,
+                         since=peer.last_sent_t)
+
+
 def test_arm_disarm_termination_need_this_system_as_target(bridge_and_gcs):
+    """PX4 mavlink_receiver.cpp handle_message_command_both: a command failing
+    evaluate_target_ok is not executed and is answered COMMAND_ACK FAILED."""
     _bridge, peer = bridge_and_gcs
     arm = mavlink.MAV_CMD_COMPONENT_ARM_DISARM
-    for ts, tc in ((0, 0), (0, 1), (1, 50)):  # broadcast, broadcast system, other component
-        _send_command(peer, arm, 1, target_system=ts, target_component=tc)
-        assert peer.wait_for("COMMAND_ACK", 1.0, lambda m: m.command == arm,
-                             since=peer.last_sent_t) is None, (ts, tc)
+    for ts, tc in ((0, 0), (0, 1), (1, 50), (7, 1)):  # broadcast, broadcast system, other
+        _send_command(peer, arm, 1, target_system=ts, target_component=tc)  # comp., other sys
+        ack = _ack(peer, arm)
+        assert ack is not None and ack.result == mavlink.MAV_RESULT_FAILED, (ts, tc, ack)
+        assert (ack.target_system, ack.target_component) == (peer.mav.srcSystem,
+                                                             peer.mav.srcComponent)
     assert not _armed(peer), "broadcast ARM armed the vehicle"
     ack = peer.command(arm, 1)  # control: this system, this component arms
     assert ack is not None and ack.result == mavlink.MAV_RESULT_ACCEPTED
     assert _armed(peer)
     _send_command(peer, arm, 0, 21196, target_system=0, target_component=0)  # force disarm
+    assert _ack(peer, arm).result == mavlink.MAV_RESULT_FAILED
     _send_command(peer, mavlink.MAV_CMD_DO_FLIGHTTERMINATION, 1, target_system=0,
                   target_component=0)
+    assert _ack(peer, mavlink.MAV_CMD_DO_FLIGHTTERMINATION).result == mavlink.MAV_RESULT_FAILED
     time.sleep(0.5)
     assert _armed(peer), "broadcast DISARM / FLIGHTTERMINATION acted"
     ack = peer.command(arm, 0)
     assert ack is not None and ack.result == mavlink.MAV_RESULT_ACCEPTED
+
+
+def test_command_int_to_another_system_is_failed_and_broadcast_requests_are_answered(
+        bridge_and_gcs):
+    bridge, peer = bridge_and_gcs
+    land = mavlink.MAV_CMD_NAV_LAND
+    peer.send(mavlink.MAVLink_command_int_message(9, 1, 0, land, 0, 0, 0, 0, 0, 0, 0, 0, 0))
+    assert _ack(peer, land).result == mavlink.MAV_RESULT_FAILED
+    # evaluate_target_ok's broadcast case: system 0, any component, answered and ACCEPTED
+    caps = mavlink.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES
+    _send_command(peer, caps, 1, target_system=0, target_component=0)
+    assert _ack(peer, caps).result == mavlink.MAV_RESULT_ACCEPTED
+    assert peer.wait_for("AUTOPILOT_VERSION", 2, since=peer.last_sent_t) is not None
+
+
+def test_a_vehicle_command_from_the_vehicles_own_ids_is_ignored(bridge_and_gcs):
+    """PX4: "ignoring CMD with same SYS/COMP (1/1) ID" — no ACK, nothing done."""
+    _bridge, peer = bridge_and_gcs
+    spoof = mavlink.MAVLink(None, srcSystem=1, srcComponent=1)
+    arm = mavlink.MAV_CMD_COMPONENT_ARM_DISARM
+    buf = mavlink.MAVLink_command_long_message(1, 1, arm, 0, 1, 0, 0, 0, 0, 0, 0).pack(spoof)
+    peer.send_raw(buf)
+    peer.last_sent_t = time.monotonic()
+    assert _ack(peer, arm) is None
+    assert not _armed(peer)
 
 
 def test_param_set_needs_this_system_as_target(bridge_and_gcs):
@@ -146,7 +182,8 @@ def _set_interval(peer: MavPeer, msg_id: int, interval_us: float):
 def test_interval_minus_one_cannot_stop_heartbeat_and_stops_one_message(bridge_and_gcs):
     _bridge, peer = bridge_and_gcs
     ack = _set_interval(peer, mavlink.MAVLINK_MSG_ID_HEARTBEAT, -1)
-    assert ack is not None and ack.result != mavlink.MAV_RESULT_ACCEPTED
+    # PX4 set_message_interval: HEARTBEAT -> PX4_ERROR, ACKed VEHICLE_RESULT_FAILED
+    assert ack is not None and ack.result == mavlink.MAV_RESULT_FAILED
     ack = _set_interval(peer, mavlink.MAVLINK_MSG_ID_ATTITUDE, -1)
     assert ack.result == mavlink.MAV_RESULT_ACCEPTED
     peer.recv(0.2)
@@ -158,6 +195,24 @@ def test_interval_minus_one_cannot_stop_heartbeat_and_stops_one_message(bridge_a
     assert seen.get("HEARTBEAT", 0) >= 3, seen  # 1 Hz
     assert seen.get("ATTITUDE", 0) == 0, seen
     assert seen.get("GLOBAL_POSITION_INT", 0) >= 10, seen  # 5 Hz: only ATTITUDE stopped
+
+
+def test_set_message_interval_answers_as_px4(bridge_and_gcs):
+    """HEARTBEAT at any interval and an id with no stream: FAILED (was UNSUPPORTED); NaN is
+    neither < -1e-5 nor > 1e-5 in PX4's comparisons, so it asks for the default rate."""
+    _bridge, peer = bridge_and_gcs
+    for interval in (1e6, 0.0, 5e5):
+        ack = _set_interval(peer, mavlink.MAVLINK_MSG_ID_HEARTBEAT, interval)
+        assert ack.result == mavlink.MAV_RESULT_FAILED, interval
+    assert _set_interval(peer, 12345, 1e5).result == mavlink.MAV_RESULT_FAILED
+    assert _set_interval(peer, mavlink.MAVLINK_MSG_ID_ATTITUDE, -1).result == 0
+    assert _set_interval(peer, mavlink.MAVLINK_MSG_ID_ATTITUDE, float("nan")).result == 0
+    assert peer.command(mavlink.MAV_CMD_GET_MESSAGE_INTERVAL,
+                        mavlink.MAVLINK_MSG_ID_ATTITUDE).result == 0
+    iv = peer.wait_for("MESSAGE_INTERVAL", 2, lambda m: m.message_id == 30,
+                       since=peer.last_sent_t)
+    assert iv is not None and iv.interval_us > 0, "NaN did not restore the default rate"
+    assert _count(peer, 3.0, "HEARTBEAT") >= 2  # still 1 Hz
 
 
 def test_a_tiny_interval_is_clamped_to_px4s_main_loop_rate(bridge_and_gcs):

@@ -5,6 +5,21 @@ a reason the autopilot has not said already goes out as a CRITICAL STATUSTEXT to
 it). COMMAND_INT carries lat/lon as degE7 in x/y; its frame decides whether an altitude is
 AMSL or relative to home (DO_REPOSITION). Message-interval and message requests are answered
 from the requesting link's own stream schedule.
+
+Addressing, as PX4's ``MavlinkReceiver::handle_message_command_both``
+(src/modules/mavlink/mavlink_receiver.cpp): a command that fails ``evaluate_target_ok`` (the
+endpoint's ``target_ok``: this system exactly and component 1 or 0, broadcast only for
+REQUEST_AUTOPILOT_CAPABILITIES / REQUEST_PROTOCOL_VERSION) is not executed and is answered
+``acknowledge(sender, command, VEHICLE_RESULT_FAILED)``: COMMAND_ACK MAV_RESULT_FAILED
+(:meth:`CommandHandler.reject_wrong_target`). PX4 SITL forwards (``-f``), and newer PX4
+skips that ACK only when forwarding has seen the target component; the simulator has no
+other component, so FAILED is always the answer. A vehicle command (one PX4 hands to
+Commander) whose source is the vehicle's own sysid/compid is ignored without an ACK ("ignoring
+CMD with same SYS/COMP ID").
+
+SET_MESSAGE_INTERVAL, as PX4's ``set_message_interval``: HEARTBEAT and message ids with no
+stream return PX4_ERROR, which the receiver ACKs VEHICLE_RESULT_FAILED (MAV_RESULT_FAILED,
+not UNSUPPORTED).
 """
 
 from __future__ import annotations
@@ -16,7 +31,7 @@ from typing import Any
 
 from contract.geodetic import GeodeticOrigin, geodetic_to_ned
 from sim_bridge.autopilot import Autopilot, CommandOutcome, CommandResult, Severity
-from sim_bridge.mavlink.dialect import mavlink
+from sim_bridge.mavlink.dialect import COMP_ID, mavlink
 from sim_bridge.mavlink.links import Link, Outbox
 from sim_bridge.mavlink.protocol_version import MSG_ID_PROTOCOL_VERSION
 from sim_bridge.mavlink.streams import STREAM_NAMES
@@ -28,6 +43,18 @@ FORCE_MAGIC = 21196.0
 """param2 of MAV_CMD_COMPONENT_ARM_DISARM that forces arming/disarming (PX4)."""
 
 Handler = Callable[[Link, Any, float], None]
+
+RECEIVER_COMMANDS = frozenset({
+    mavlink.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES,
+    mavlink.MAV_CMD_REQUEST_PROTOCOL_VERSION,
+    mavlink.MAV_CMD_GET_HOME_POSITION,
+    mavlink.MAV_CMD_SET_MESSAGE_INTERVAL,
+    mavlink.MAV_CMD_GET_MESSAGE_INTERVAL,
+    mavlink.MAV_CMD_REQUEST_MESSAGE,
+    mavlink.MAV_CMD_INJECT_FAILURE,
+})
+"""Commands PX4's mavlink receiver answers itself; the rest go to Commander (vehicle_command),
+which is where the same-SYS/COMP check applies."""
 
 
 class CommandHandler:
@@ -55,6 +82,16 @@ class CommandHandler:
             mavlink.MAVLINK_MSG_ID_COMMAND_INT: self.on_command_int,
         }
 
+    def reject_wrong_target(self, link: Link, msg: Any, now: float) -> None:
+        """A COMMAND_LONG/INT addressed to another system or component: not executed, answered
+        COMMAND_ACK MAV_RESULT_FAILED to its sender, as PX4 (module docstring)."""
+        log.info("%s: command %d from %d/%d for %d/%d: not this vehicle -> FAILED", link.name,
+                 msg.command, msg.get_srcSystem(), msg.get_srcComponent(), msg.target_system,
+                 msg.target_component)
+        link.send(mavlink.MAVLink_command_ack_message(
+            msg.command, int(CommandResult.FAILED), 0, 0, msg.get_srcSystem(),
+            msg.get_srcComponent()))
+
     def on_command_long(self, link: Link, msg: Any, now: float) -> None:
         """COMMAND_LONG: seven float parameters."""
         p = (msg.param1, msg.param2, msg.param3, msg.param4, msg.param5, msg.param6, msg.param7)
@@ -70,6 +107,11 @@ class CommandHandler:
         link.stats.commands += 1
         name = mavlink.enums["MAV_CMD"].get(command)
         cmd_name = name.name if name is not None else str(command)
+        if command not in RECEIVER_COMMANDS and (msg.get_srcSystem(), msg.get_srcComponent()) \
+                == (link.mav.srcSystem, COMP_ID):
+            log.warning("%s: ignoring %s with this vehicle's own SYS/COMP ID (%d/%d)",
+                        link.name, cmd_name, link.mav.srcSystem, COMP_ID)
+            return
         try:
             outcome = self._dispatch(link, command, p, frame, now)
         except (ValueError, OverflowError) as exc:
@@ -128,9 +170,9 @@ class CommandHandler:
         if command == m.MAV_CMD_DO_REPOSITION:
             return self._reposition(p, frame, now)
         if command == m.MAV_CMD_SET_MESSAGE_INTERVAL:
-            if not link.streams.set_interval(int(p[0]), p[1], now):
-                return CommandOutcome(CommandResult.UNSUPPORTED,
-                                      f"message {int(p[0])} cannot be streamed by this vehicle")
+            msg_id = round(p[0]) if math.isfinite(p[0]) else -1  # PX4: (int)roundf(param1)
+            if not link.streams.set_interval(msg_id, p[1], now):
+                return CommandOutcome(CommandResult.FAILED)  # PX4: set_message_interval error
             return accepted
         if command == m.MAV_CMD_GET_MESSAGE_INTERVAL:
             msg_id = int(p[0])

@@ -6,8 +6,9 @@ socket bound to ``bind_host`` (loopback by default) and sending only to its conf
 (or PX4's first-heard rule with ``partner_any``, ``links.UdpLink``); optionally a serial
 device. Vehicle sysid ``1+i``, compid 1 (MAV_COMP_ID_AUTOPILOT1). Targets are checked at
 dispatch as PX4 does (``target_ok``): commands and parameter messages must name this system
-exactly (broadcast only for the two request commands PX4 allows it for); anything else is
-ignored (counted). With a signing key (``signing``) every link signs what it sends and handles
+exactly (broadcast only for the two request commands PX4 allows it for); a command addressed
+elsewhere is not executed and is ACKed FAILED as PX4 does (``commands``), anything else is
+ignored (both counted). With a signing key (``signing``) every link signs what it sends and handles
 only signed frames or PX4's accept list.
 
 One thread, one select loop with a fixed-step scheduler: physics advances in chunks of
@@ -262,7 +263,10 @@ class MavlinkBridge:
             command = getattr(msg, "command", None)
             if not target_ok(msg_id, ts, getattr(msg, "target_component", 0), self.sysid,
                              command):
-                stats.wrong_target += 1  # ignored without an ACK (tests/test_bridge_protocol)
+                stats.wrong_target += 1  # not handled; a command is ACKed FAILED, as PX4
+                if msg_id in (mavlink.MAVLINK_MSG_ID_COMMAND_LONG,
+                              mavlink.MAVLINK_MSG_ID_COMMAND_INT):
+                    self.commands.reject_wrong_target(link, msg, now)
                 return
         handler = self._handler_table.get(msg_id)
         if handler is None:

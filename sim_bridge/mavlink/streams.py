@@ -121,13 +121,14 @@ class StreamSchedule:
     def set_interval(self, msg_id: int, interval_us: float, now_s: float) -> bool:
         """MAV_CMD_SET_MESSAGE_INTERVAL [us]: |x| <= 10 us = profile rate, < 0 = off, else x.
 
-        As PX4: HEARTBEAT cannot be changed, NaN is refused, an interval shorter than the
-        main loop's is clamped to it. Returns False (and changes nothing) when refused or when
-        ``msg_id`` is not a stream of this vehicle.
+        As PX4's ``MavlinkReceiver::set_message_interval`` (mavlink_receiver.cpp): HEARTBEAT
+        cannot be changed (PX4_ERROR), an interval that is neither < -1e-5 nor > 1e-5 (within
+        +-10 us, NaN included: both comparisons are false) sets the default rate, a shorter
+        interval than the main loop's is clamped to it. Returns False (and changes nothing)
+        for HEARTBEAT or a ``msg_id`` that is not a stream of this vehicle; the command
+        handler ACKs that MAV_RESULT_FAILED, as PX4.
         """
         if msg_id not in STREAM_NAMES or msg_id == mavlink.MAVLINK_MSG_ID_HEARTBEAT:
-            return False
-        if math.isnan(interval_us):
             return False
         if interval_us < -1e-5:
             self.set_rate(msg_id, None, now_s)
