@@ -11,6 +11,13 @@ both flights (nominal 1/50 Hz = 20 ms; from its flight summary); whether both fl
 completed (two missions back to back: the second start must be a 200 or a 409 with the
 vehicle's reason). Then the store: 50 concurrent creates with one name, and a writer child
 killed with SIGKILL in a write burst; reported: acknowledged missions and how many were lost.
+
+``--costs``: where a hostile request's CPU goes, in process (the app over httpx's ASGI
+transport, no simulator, nothing else running in the process): per class the CPU [ms] of one
+request (client side included, the same for every class) and of the mission validation in it
+(``gcs.web.missions.validate_mission_dict``, every route that calls it), beside GET
+/api/health and a valid validate as references. This is the measurement that decides whether
+validation of hostile bodies is worth moving to a process pool (docs/security.md).
 """
 
 from __future__ import annotations
@@ -178,6 +185,79 @@ def _fig(summary: dict[str, Any]) -> dict[str, Any]:
                                         "tick_interval_p99_s", "achieved_rate_hz")}
 
 
+def class_costs(repeats: int = 100) -> dict[str, Any]:
+    """CPU per request [ms] and its validate_mission_dict share, per hostile class (``--costs``;
+    module docstring). The 50 MB classes are sent ``max(2, repeats // 25)`` times."""
+    import asyncio
+    import time
+
+    import gcs.web.missions as web_missions
+    from gcs.web.app import create_app
+    from gcs.web.settings import WebSettings
+
+    spent = [0.0]
+    original = web_missions.validate_mission_dict
+
+    def timed(data: Any) -> Any:
+        t0 = time.thread_time()  # the calling thread's CPU: a worker thread's, on the loop's
+        try:
+            return original(data)
+        finally:
+            spent[0] += time.thread_time() - t0
+
+    token = "t" * 32
+    cases = {"reference: GET /api/health": ("GET", "/api/health", None, False),
+             "reference: valid validate": ("POST", "/api/missions/validate", LINE, True),
+             **HOSTILE}
+    out: dict[str, Any] = {}
+
+    async def run(app: Any) -> None:
+        async with app.router.lifespan_context(app):
+            transport = httpx.ASGITransport(app=app)
+            async with httpx.AsyncClient(transport=transport, base_url="http://testserver",
+                                         timeout=60.0) as client:
+                for name, (method, path, body, auth) in cases.items():
+                    headers = {"Content-Type": "application/json"}
+                    if auth:
+                        headers["Authorization"] = "Bearer " + (token if auth is True
+                                                                else "wrong-token-wrong")
+                    content = BIG if body == "BIG" else (
+                        None if body is None else json.dumps(body).encode())
+                    n = max(2, repeats // 25) if body == "BIG" else repeats
+                    await client.request(method, path, content=content, headers=headers)
+                    spent[0] = 0.0
+                    t0 = time.process_time()
+                    for _ in range(n):
+                        r = await client.request(method, path, content=content,
+                                                 headers=headers)
+                    cpu = (time.process_time() - t0) / n
+                    out[name] = {"status": r.status_code, "requests": n,
+                                 "cpu_ms": round(1e3 * cpu, 3),
+                                 "validation_cpu_ms": round(1e3 * spent[0] / n, 3)}
+
+    web_missions.validate_mission_dict = timed
+    try:
+        with tempfile.TemporaryDirectory() as tmp:
+            app = create_app(WebSettings(missions_dir=Path(tmp) / "m", token=token,
+                                         allowed_hosts=("testserver",)))
+            for n in ("missions", "vehicle", "field"):  # imported by create_app
+                m = sys.modules.get(f"gcs.web.routers.{n}")
+                if m is not None:
+                    m.validate_mission_dict = timed
+            asyncio.run(run(app))
+    finally:
+        web_missions.validate_mission_dict = original
+        for n in ("missions", "vehicle", "field"):
+            m = sys.modules.get(f"gcs.web.routers.{n}")
+            if m is not None:
+                m.validate_mission_dict = original
+    hostile = [v for k, v in out.items() if not k.startswith("reference")]
+    return {"per_class": out,
+            "hostile_cpu_ms_mean": round(sum(v["cpu_ms"] for v in hostile) / len(hostile), 3),
+            "hostile_validation_cpu_ms_mean": round(
+                sum(v["validation_cpu_ms"] for v in hostile) / len(hostile), 3)}
+
+
 WRITER = r"""
 import sys
 from pathlib import Path
@@ -241,7 +321,19 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--skip-store", action="store_true")
     parser.add_argument("--skip", action="append", default=[],
                         help="leave out the hostile classes whose name contains this")
+    parser.add_argument("--costs", action="store_true",
+                        help="only the in-process CPU per hostile request and its validation "
+                        "share (no flight, no simulator)")
     args = parser.parse_args(argv)
+    if args.costs:
+        costs = class_costs()
+        if args.json:
+            print(json.dumps(costs, indent=2))
+        else:
+            for name, v in costs["per_class"].items():
+                print(f"{name:40s} {v['status']}  {v['cpu_ms']:7.2f} ms CPU, validation "
+                      f"{v['validation_cpu_ms']:6.3f} ms")
+        return 0
     out: dict[str, Any] = {"web": flights(args.seconds, args.threads, tuple(args.skip))}
     if not args.skip_store:
         out["store"] = store_figures()
