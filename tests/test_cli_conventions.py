@@ -158,3 +158,14 @@ def test_argparse_errors_follow_the_shape_under_json(capsys):
         {"loc": "--share", "msg": "must be in (0, 1], got 1.5"}]
     code, out, err = _run(capsys, ["link", "budget", "--share", "1.5"])
     assert code == 2 and out == "" and "--share" in err
+
+
+@pytest.mark.parametrize("value_m, text", [
+    (0.0004, "0.400 mm"),  # sim-run printed this as "RMS 0.0 cm"
+    (0.0123, "1.23 cm"), (0.009999, "10.0 mm"), (0.5, "50.0 cm"), (1.234, "1.23 m"),
+    (0.0, "0 mm"), (None, "-"),
+])
+def test_lengths_are_printed_in_a_unit_that_shows_them(value_m, text):
+    from gcs.cli.output import format_length_m
+
+    assert format_length_m(value_m) == text

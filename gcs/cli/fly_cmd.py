@@ -37,6 +37,7 @@ from gcs.cli.output import (
     emit_json,
     emit_problems,
     fail,
+    format_length_m,
     input_file_problem,
     unknown_vehicle_problem,
 )
@@ -469,9 +470,10 @@ def _print_summary(s: dict[str, Any]) -> None:
         f"flight: {s['duration_s']:.1f} s, {s['ticks']} ticks, rate "
         f"{fmt(s['achieved_rate_hz'], 'Hz')}, loop latency p50/p99 "
         f"{fmt(s['loop_latency_p50_s'], 'ms', 1e3)} / {fmt(s['loop_latency_p99_s'], 'ms', 1e3)}",
-        f"cross-track RMS/max: estimate {fmt(s['cross_track_rms_m'], 'm')} / "
-        f"{fmt(s['cross_track_max_m'], 'm')}; truth {fmt(s['truth_cross_track_rms_m'], 'm')} / "
-        f"{fmt(s['truth_cross_track_max_m'], 'm')}",
+        f"cross-track RMS/max: estimate {format_length_m(s['cross_track_rms_m'])} / "
+        f"{format_length_m(s['cross_track_max_m'])}; truth "
+        f"{format_length_m(s['truth_cross_track_rms_m'])} / "
+        f"{format_length_m(s['truth_cross_track_max_m'])}",
     ]
     for seg in s["segments"]:
         lines.append(f"  segment {seg['index']} {seg['kind']:6s} {seg['duration_s']:7.2f} s")
