@@ -191,3 +191,70 @@ async def test_gcs_serve_sim_with_a_signing_key_flies_the_embedded_simulator_sig
     finally:
         await flight.stop()
     assert not flight.sim.running
+
+
+def test_gcs_serve_sim_signing_key_cli_arms_the_signed_embedded_simulator(tmp_path):
+    """`gcs serve --sim --signing-key FILE` end to end: the server starts, its link to the
+    signed simulator comes up, and an arm from the web API is believed (200: telemetry shows
+    armed), which a MAV_SIGN_CFG 1 vehicle only does for a signed command. The key is in no
+    output and no API answer."""
+    import os
+    import queue
+    import signal
+    import subprocess
+    import sys
+    import threading
+    from urllib.parse import urlsplit
+
+    import httpx
+
+    key_file = tmp_path / "link.key"
+    key = create_key_file(key_file)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "gcs.cli.main", "serve", "--sim", "--signing-key", str(key_file),
+         "--port", "0", "--missions", str(tmp_path / "missions")],
+        stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True,
+        env={**os.environ, "PYTHONUNBUFFERED": "1"})
+    lines: queue.Queue[str] = queue.Queue()
+    threading.Thread(target=lambda: [lines.put(x) for x in proc.stdout or ()],
+                     daemon=True).start()
+    try:
+        printed, url = [], None
+        deadline = time.monotonic() + 30.0
+        while url is None and time.monotonic() < deadline and proc.poll() is None:
+            try:
+                printed.append(lines.get(timeout=0.5))
+            except queue.Empty:
+                continue
+            m = re.search(r"(http://\S+#token=\S+)", printed[-1])
+            url = m.group(1) if m else None
+        assert url is not None, printed
+        assert "signed MAVLink link" in "".join(printed)
+        parts = urlsplit(url)
+        http = httpx.Client(base_url=f"{parts.scheme}://{parts.netloc}", timeout=10.0,
+                            headers={"Authorization": "Bearer "
+                                     + parts.fragment.removeprefix("token=")})
+        state: dict = {}
+        deadline = time.monotonic() + 40.0
+        while time.monotonic() < deadline:
+            state = http.get("/api/vehicle/state").json()
+            if state["link"]["state"] == "ok":
+                break
+            time.sleep(0.5)
+        assert state["link"]["state"] == "ok", state
+        r = None
+        while time.monotonic() < deadline + 30.0:  # the simulator's preflight (EKF, GPS)
+            r = http.post("/api/vehicle/arm")
+            if r.status_code == 200:
+                break
+            time.sleep(1.0)
+        assert r is not None and r.status_code == 200, r.text if r is not None else None
+        assert key.hex() not in json.dumps(http.get("/api/vehicle/state").json())
+        assert key.hex() not in "".join(printed)
+    finally:
+        proc.send_signal(signal.SIGINT)
+        try:
+            proc.wait(20)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait(5)
