@@ -9,7 +9,7 @@ import sys
 import threading
 from pathlib import Path
 
-from gcs.cli.output import EXIT_FAILED, emit_json, fail
+from gcs.cli.output import EXIT_FAILED, emit_json, emit_problems, fail, problem
 from gcs.offboard.link_budget import (
     ATTITUDE_RATE_SETPOINT_MESSAGE,
     DEFAULT_SHARE,
@@ -275,6 +275,10 @@ def _radio_sim(args: argparse.Namespace) -> int:
     from sim_bridge.radio import RadioEmulator
     from sim_bridge.radio_link import RadioLinkConfig
 
+    # SIGTERM stops cleanly from the moment the ptys exist (a SIGTERM right after the symlinks
+    # appeared used to kill the process before the handler was installed)
+    done = threading.Event()
+    previous = signal.signal(signal.SIGTERM, lambda *_: done.set())
     try:
         config = RadioLinkConfig(
             baud=args.baud,
@@ -291,11 +295,10 @@ def _radio_sim(args: argparse.Namespace) -> int:
         emulator = RadioEmulator(config, args.link_a, args.link_b)
         emulator.start()
     except (ValueError, OSError) as exc:
+        signal.signal(signal.SIGTERM, previous)
         return fail("radio-sim", "radio", str(exc), json_mode=args.json)
     paths = f"vehicle (A): {emulator.path_a}\nground  (B): {emulator.path_b}"
     print(paths, file=sys.stderr if args.json else sys.stdout, flush=True)
-    done = threading.Event()
-    previous = signal.signal(signal.SIGTERM, lambda *_: done.set())
     try:
         while args.duration is None or emulator.elapsed_s < args.duration:
             if emulator.error is not None or done.wait(0.1):
@@ -307,10 +310,11 @@ def _radio_sim(args: argparse.Namespace) -> int:
         emulator.stop()
     counters = emulator.counters()
     failed = emulator.error is not None
-    if failed:
-        counters["error"] = repr(emulator.error)
     if args.json:
-        emit_json(counters)
+        if failed:  # the figures so far, in the one error shape
+            return emit_problems("radio-sim", [problem("radio", repr(emulator.error))],
+                                 json_mode=True, code=EXIT_FAILED, **counters)
+        emit_json({"ok": True, **counters})
     else:
         for key in ("a_to_b", "b_to_a"):
             c = counters[key]
@@ -322,5 +326,5 @@ def _radio_sim(args: argparse.Namespace) -> int:
                 f"{c['serial_out_overflow_bytes']} B"
             )
         if failed:
-            print(f"gcs radio-sim: error: {counters['error']}", file=sys.stderr)
-    return 1 if failed else 0
+            print(f"gcs radio-sim: radio: {emulator.error!r}", file=sys.stderr)
+    return EXIT_FAILED if failed else 0
