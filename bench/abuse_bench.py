@@ -111,7 +111,8 @@ HOSTILE: dict[str, tuple[str, str, Any, bool]] = {
 BIG = b"[" + b"0," * (25 * 1024 * 1024) + b"0]"
 
 
-def _send(base: str, token: str, name: str) -> int:
+def _send(client: httpx.Client | None, base: str, token: str, name: str) -> int:
+    """One hostile request; ``client`` None: a fresh client per request (the old bench)."""
     method, path, body, auth = HOSTILE[name]
     headers = {"Content-Type": "application/json"}
     if auth is True:
@@ -120,22 +121,36 @@ def _send(base: str, token: str, name: str) -> int:
         headers["Authorization"] = "Bearer wrong-token-wrong-token"
     content = BIG if body == "BIG" else (None if body is None else json.dumps(body).encode())
     try:
-        r = httpx.request(method, base + path, content=content, headers=headers, timeout=30.0)
+        if client is None:
+            r = httpx.request(method, base + path, content=content, headers=headers,
+                              timeout=30.0)
+        else:
+            r = client.request(method, base + path, content=content, headers=headers)
     except httpx.HTTPError:
         return 0  # the server closed the connection on an oversized upload: not a 5xx
     return r.status_code
 
 
 def _abuse(base: str, token: str, stop: threading.Event, counts: dict[str, Counter],
-           names: list[str]) -> None:
+           names: list[str], fresh_clients: bool = False) -> None:
+    """Send the classes round robin until ``stop``. One httpx.Client per thread: a fresh
+    client per request (``fresh_clients``, what this bench did before) costs the *bench*
+    ~110 ms of CPU each (an SSL context loading the CA bundle), which on two shared cores
+    starved the server's guidance loop and was read as the server's contention."""
+    client = None if fresh_clients else httpx.Client(timeout=30.0)
     i = 0
-    while not stop.is_set():
-        name = names[i % len(names)]
-        counts[name][_send(base, token, name)] += 1
-        i += 1
+    try:
+        while not stop.is_set():
+            name = names[i % len(names)]
+            counts[name][_send(client, base, token, name)] += 1
+            i += 1
+    finally:
+        if client is not None:
+            client.close()
 
 
-def flights(seconds: float, threads: int = 3, skip: tuple[str, ...] = ()) -> dict[str, Any]:
+def flights(seconds: float, threads: int = 3, skip: tuple[str, ...] = (),
+            fresh_clients: bool = False) -> dict[str, Any]:
     """Quiet flight, then the same flight under abuse; figures as in the module docstring."""
     with tempfile.TemporaryDirectory() as tmp:
         server = _Server(Path(tmp) / "missions", 50.0)
@@ -147,7 +162,8 @@ def flights(seconds: float, threads: int = 3, skip: tuple[str, ...] = ()) -> dic
             counts: dict[str, Counter] = {name: Counter() for name in names}
             stop = threading.Event()
             workers = [threading.Thread(target=_abuse, args=(server.base, server.token, stop,
-                                                              counts, names), daemon=True)
+                                                              counts, names, fresh_clients),
+                                        daemon=True)
                        for _ in range(threads)]
             for w in workers:
                 w.start()
@@ -321,6 +337,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--skip-store", action="store_true")
     parser.add_argument("--skip", action="append", default=[],
                         help="leave out the hostile classes whose name contains this")
+    parser.add_argument("--fresh-clients", action="store_true",
+                        help="a new httpx client per hostile request (the bench before; costs "
+                        "the bench ~110 ms CPU per request)")
     parser.add_argument("--costs", action="store_true",
                         help="only the in-process CPU per hostile request and its validation "
                         "share (no flight, no simulator)")
@@ -334,7 +353,8 @@ def main(argv: list[str] | None = None) -> int:
                 print(f"{name:40s} {v['status']}  {v['cpu_ms']:7.2f} ms CPU, validation "
                       f"{v['validation_cpu_ms']:6.3f} ms")
         return 0
-    out: dict[str, Any] = {"web": flights(args.seconds, args.threads, tuple(args.skip))}
+    out: dict[str, Any] = {"web": flights(args.seconds, args.threads, tuple(args.skip),
+                                          args.fresh_clients)}
     if not args.skip_store:
         out["store"] = store_figures()
     if args.json:
