@@ -274,6 +274,66 @@ def class_costs(repeats: int = 100) -> dict[str, Any]:
                 sum(v["validation_cpu_ms"] for v in hostile) / len(hostile), 3)}
 
 
+def upload_stall(uploads: int = 3) -> dict[str, Any]:
+    """``--stall``: GET /api/health latency [ms] from a probe thread (every 10 ms) against
+    `gcs serve` (no vehicle), quiet and while ``uploads`` 50 MB bodies are posted one after
+    another without a token (401) and with one (413). Shows what an oversized upload costs
+    the event loop after its early answer (uvicorn without httptools reads the rest of the
+    body through h11, in Python, on the loop)."""
+    import queue
+    import re
+    import time
+
+    out: dict[str, Any] = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        proc = subprocess.Popen(
+            [sys.executable, "-m", "gcs.cli.main", "serve", "--port", "0", "--missions",
+             str(Path(tmp) / "m")], stdout=subprocess.PIPE, stderr=subprocess.DEVNULL,
+            text=True, cwd=ROOT, env={**os.environ, "PYTHONUNBUFFERED": "1"})
+        lines: queue.Queue[str] = queue.Queue()
+        threading.Thread(target=lambda: [lines.put(x) for x in proc.stdout or ()],
+                         daemon=True).start()
+        try:
+            m = None
+            while m is None:
+                m = re.search(r"(http://[^/\s]+)/\S*#token=(\S+)", lines.get(timeout=30))
+            base, token = m.group(1), m.group(2)
+            auth = {"Authorization": f"Bearer {token}"}
+
+            def probe(stop: threading.Event, lat: list[float]) -> None:
+                with httpx.Client(base_url=base, timeout=30, headers=auth) as c:
+                    while not stop.is_set():
+                        t0 = time.monotonic()
+                        c.get("/api/health")
+                        lat.append(time.monotonic() - t0)
+                        time.sleep(0.01)
+
+            for label, headers in (("quiet", None), ("50 MB, no token (401)", {}),
+                                   ("50 MB, token (413)", auth)):
+                stop, lat = threading.Event(), []
+                th = threading.Thread(target=probe, args=(stop, lat))
+                th.start()
+                t0 = time.monotonic()
+                if headers is None:
+                    time.sleep(2.0)
+                else:
+                    with httpx.Client(base_url=base, timeout=60) as c:
+                        for _ in range(uploads):
+                            _ = c.post("/api/missions", content=BIG, headers={
+                                "Content-Type": "application/json", **headers}).status_code
+                wall = time.monotonic() - t0
+                stop.set()
+                th.join()
+                lat.sort()
+                out[label] = {"wall_s": round(wall, 2), "probes": len(lat),
+                              "health_p50_ms": round(1e3 * lat[len(lat) // 2], 1),
+                              "health_max_ms": round(1e3 * lat[-1], 1)}
+        finally:
+            proc.terminate()
+            proc.wait(10)
+    return out
+
+
 WRITER = r"""
 import sys
 from pathlib import Path
@@ -343,7 +403,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--costs", action="store_true",
                         help="only the in-process CPU per hostile request and its validation "
                         "share (no flight, no simulator)")
+    parser.add_argument("--stall", action="store_true",
+                        help="only the health-probe latency during 50 MB uploads (no flight)")
     args = parser.parse_args(argv)
+    if args.stall:
+        print(json.dumps(upload_stall(), indent=2 if args.json else None))
+        return 0
     if args.costs:
         costs = class_costs()
         if args.json:
