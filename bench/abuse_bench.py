@@ -11,6 +11,13 @@ both flights (nominal 1/50 Hz = 20 ms; from its flight summary); whether both fl
 completed (two missions back to back: the second start must be a 200 or a 409 with the
 vehicle's reason). Then the store: 50 concurrent creates with one name, and a writer child
 killed with SIGKILL in a write burst; reported: acknowledged missions and how many were lost.
+
+``--costs``: where a hostile request's CPU goes, in process (the app over httpx's ASGI
+transport, no simulator, nothing else running in the process): per class the CPU [ms] of one
+request (client side included, the same for every class) and of the mission validation in it
+(``gcs.web.missions.validate_mission_dict``, every route that calls it), beside GET
+/api/health and a valid validate as references. This is the measurement that decides whether
+validation of hostile bodies is worth moving to a process pool (docs/security.md).
 """
 
 from __future__ import annotations
@@ -104,7 +111,8 @@ HOSTILE: dict[str, tuple[str, str, Any, bool]] = {
 BIG = b"[" + b"0," * (25 * 1024 * 1024) + b"0]"
 
 
-def _send(base: str, token: str, name: str) -> int:
+def _send(client: httpx.Client | None, base: str, token: str, name: str) -> int:
+    """One hostile request; ``client`` None: a fresh client per request (the old bench)."""
     method, path, body, auth = HOSTILE[name]
     headers = {"Content-Type": "application/json"}
     if auth is True:
@@ -113,22 +121,36 @@ def _send(base: str, token: str, name: str) -> int:
         headers["Authorization"] = "Bearer wrong-token-wrong-token"
     content = BIG if body == "BIG" else (None if body is None else json.dumps(body).encode())
     try:
-        r = httpx.request(method, base + path, content=content, headers=headers, timeout=30.0)
+        if client is None:
+            r = httpx.request(method, base + path, content=content, headers=headers,
+                              timeout=30.0)
+        else:
+            r = client.request(method, base + path, content=content, headers=headers)
     except httpx.HTTPError:
         return 0  # the server closed the connection on an oversized upload: not a 5xx
     return r.status_code
 
 
 def _abuse(base: str, token: str, stop: threading.Event, counts: dict[str, Counter],
-           names: list[str]) -> None:
+           names: list[str], fresh_clients: bool = False) -> None:
+    """Send the classes round robin until ``stop``. One httpx.Client per thread: a fresh
+    client per request (``fresh_clients``, what this bench did before) costs the *bench*
+    ~110 ms of CPU each (an SSL context loading the CA bundle), which on two shared cores
+    starved the server's guidance loop and was read as the server's contention."""
+    client = None if fresh_clients else httpx.Client(timeout=30.0)
     i = 0
-    while not stop.is_set():
-        name = names[i % len(names)]
-        counts[name][_send(base, token, name)] += 1
-        i += 1
+    try:
+        while not stop.is_set():
+            name = names[i % len(names)]
+            counts[name][_send(client, base, token, name)] += 1
+            i += 1
+    finally:
+        if client is not None:
+            client.close()
 
 
-def flights(seconds: float, threads: int = 3, skip: tuple[str, ...] = ()) -> dict[str, Any]:
+def flights(seconds: float, threads: int = 3, skip: tuple[str, ...] = (),
+            fresh_clients: bool = False) -> dict[str, Any]:
     """Quiet flight, then the same flight under abuse; figures as in the module docstring."""
     with tempfile.TemporaryDirectory() as tmp:
         server = _Server(Path(tmp) / "missions", 50.0)
@@ -140,7 +162,8 @@ def flights(seconds: float, threads: int = 3, skip: tuple[str, ...] = ()) -> dic
             counts: dict[str, Counter] = {name: Counter() for name in names}
             stop = threading.Event()
             workers = [threading.Thread(target=_abuse, args=(server.base, server.token, stop,
-                                                              counts, names), daemon=True)
+                                                              counts, names, fresh_clients),
+                                        daemon=True)
                        for _ in range(threads)]
             for w in workers:
                 w.start()
@@ -176,6 +199,139 @@ def flights(seconds: float, threads: int = 3, skip: tuple[str, ...] = ()) -> dic
 def _fig(summary: dict[str, Any]) -> dict[str, Any]:
     return {k: summary.get(k) for k in ("outcome", "reason", "tick_interval_p50_s",
                                         "tick_interval_p99_s", "achieved_rate_hz")}
+
+
+def class_costs(repeats: int = 100) -> dict[str, Any]:
+    """CPU per request [ms] and its validate_mission_dict share, per hostile class (``--costs``;
+    module docstring). The 50 MB classes are sent ``max(2, repeats // 25)`` times."""
+    import asyncio
+    import time
+
+    import gcs.web.missions as web_missions
+    from gcs.web.app import create_app
+    from gcs.web.settings import WebSettings
+
+    spent = [0.0]
+    original = web_missions.validate_mission_dict
+
+    def timed(data: Any) -> Any:
+        t0 = time.thread_time()  # the calling thread's CPU: a worker thread's, on the loop's
+        try:
+            return original(data)
+        finally:
+            spent[0] += time.thread_time() - t0
+
+    token = "t" * 32
+    cases = {"reference: GET /api/health": ("GET", "/api/health", None, False),
+             "reference: valid validate": ("POST", "/api/missions/validate", LINE, True),
+             **HOSTILE}
+    out: dict[str, Any] = {}
+
+    async def run(app: Any) -> None:
+        async with app.router.lifespan_context(app):
+            transport = httpx.ASGITransport(app=app)
+            async with httpx.AsyncClient(transport=transport, base_url="http://testserver",
+                                         timeout=60.0) as client:
+                for name, (method, path, body, auth) in cases.items():
+                    headers = {"Content-Type": "application/json"}
+                    if auth:
+                        headers["Authorization"] = "Bearer " + (token if auth is True
+                                                                else "wrong-token-wrong")
+                    content = BIG if body == "BIG" else (
+                        None if body is None else json.dumps(body).encode())
+                    n = max(2, repeats // 25) if body == "BIG" else repeats
+                    await client.request(method, path, content=content, headers=headers)
+                    spent[0] = 0.0
+                    t0 = time.process_time()
+                    for _ in range(n):
+                        r = await client.request(method, path, content=content,
+                                                 headers=headers)
+                    cpu = (time.process_time() - t0) / n
+                    out[name] = {"status": r.status_code, "requests": n,
+                                 "cpu_ms": round(1e3 * cpu, 3),
+                                 "validation_cpu_ms": round(1e3 * spent[0] / n, 3)}
+
+    web_missions.validate_mission_dict = timed
+    try:
+        with tempfile.TemporaryDirectory() as tmp:
+            app = create_app(WebSettings(missions_dir=Path(tmp) / "m", token=token,
+                                         allowed_hosts=("testserver",)))
+            for n in ("missions", "vehicle", "field"):  # imported by create_app
+                m = sys.modules.get(f"gcs.web.routers.{n}")
+                if m is not None:
+                    m.validate_mission_dict = timed
+            asyncio.run(run(app))
+    finally:
+        web_missions.validate_mission_dict = original
+        for n in ("missions", "vehicle", "field"):
+            m = sys.modules.get(f"gcs.web.routers.{n}")
+            if m is not None:
+                m.validate_mission_dict = original
+    hostile = [v for k, v in out.items() if not k.startswith("reference")]
+    return {"per_class": out,
+            "hostile_cpu_ms_mean": round(sum(v["cpu_ms"] for v in hostile) / len(hostile), 3),
+            "hostile_validation_cpu_ms_mean": round(
+                sum(v["validation_cpu_ms"] for v in hostile) / len(hostile), 3)}
+
+
+def upload_stall(uploads: int = 3) -> dict[str, Any]:
+    """``--stall``: GET /api/health latency [ms] from a probe thread (every 10 ms) against
+    `gcs serve` (no vehicle), quiet and while ``uploads`` 50 MB bodies are posted one after
+    another without a token (401) and with one (413). Shows what an oversized upload costs
+    the event loop after its early answer (uvicorn without httptools reads the rest of the
+    body through h11, in Python, on the loop)."""
+    import queue
+    import re
+    import time
+
+    out: dict[str, Any] = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        proc = subprocess.Popen(
+            [sys.executable, "-m", "gcs.cli.main", "serve", "--port", "0", "--missions",
+             str(Path(tmp) / "m")], stdout=subprocess.PIPE, stderr=subprocess.DEVNULL,
+            text=True, cwd=ROOT, env={**os.environ, "PYTHONUNBUFFERED": "1"})
+        lines: queue.Queue[str] = queue.Queue()
+        threading.Thread(target=lambda: [lines.put(x) for x in proc.stdout or ()],
+                         daemon=True).start()
+        try:
+            m = None
+            while m is None:
+                m = re.search(r"(http://[^/\s]+)/\S*#token=(\S+)", lines.get(timeout=30))
+            base, token = m.group(1), m.group(2)
+            auth = {"Authorization": f"Bearer {token}"}
+
+            def probe(stop: threading.Event, lat: list[float]) -> None:
+                with httpx.Client(base_url=base, timeout=30, headers=auth) as c:
+                    while not stop.is_set():
+                        t0 = time.monotonic()
+                        c.get("/api/health")
+                        lat.append(time.monotonic() - t0)
+                        time.sleep(0.01)
+
+            for label, headers in (("quiet", None), ("50 MB, no token (401)", {}),
+                                   ("50 MB, token (413)", auth)):
+                stop, lat = threading.Event(), []
+                th = threading.Thread(target=probe, args=(stop, lat))
+                th.start()
+                t0 = time.monotonic()
+                if headers is None:
+                    time.sleep(2.0)
+                else:
+                    with httpx.Client(base_url=base, timeout=60) as c:
+                        for _ in range(uploads):
+                            _ = c.post("/api/missions", content=BIG, headers={
+                                "Content-Type": "application/json", **headers}).status_code
+                wall = time.monotonic() - t0
+                stop.set()
+                th.join()
+                lat.sort()
+                out[label] = {"wall_s": round(wall, 2), "probes": len(lat),
+                              "health_p50_ms": round(1e3 * lat[len(lat) // 2], 1),
+                              "health_max_ms": round(1e3 * lat[-1], 1)}
+        finally:
+            proc.terminate()
+            proc.wait(10)
+    return out
 
 
 WRITER = r"""
@@ -241,8 +397,29 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--skip-store", action="store_true")
     parser.add_argument("--skip", action="append", default=[],
                         help="leave out the hostile classes whose name contains this")
+    parser.add_argument("--fresh-clients", action="store_true",
+                        help="a new httpx client per hostile request (the bench before; costs "
+                        "the bench ~110 ms CPU per request)")
+    parser.add_argument("--costs", action="store_true",
+                        help="only the in-process CPU per hostile request and its validation "
+                        "share (no flight, no simulator)")
+    parser.add_argument("--stall", action="store_true",
+                        help="only the health-probe latency during 50 MB uploads (no flight)")
     args = parser.parse_args(argv)
-    out: dict[str, Any] = {"web": flights(args.seconds, args.threads, tuple(args.skip))}
+    if args.stall:
+        print(json.dumps(upload_stall(), indent=2 if args.json else None))
+        return 0
+    if args.costs:
+        costs = class_costs()
+        if args.json:
+            print(json.dumps(costs, indent=2))
+        else:
+            for name, v in costs["per_class"].items():
+                print(f"{name:40s} {v['status']}  {v['cpu_ms']:7.2f} ms CPU, validation "
+                      f"{v['validation_cpu_ms']:6.3f} ms")
+        return 0
+    out: dict[str, Any] = {"web": flights(args.seconds, args.threads, tuple(args.skip),
+                                          args.fresh_clients)}
     if not args.skip_store:
         out["store"] = store_figures()
     if args.json:

@@ -139,3 +139,122 @@ def test_setup_signing_provisions_a_key_then_only_signed_commands_act(tmp_path):
             peer.close()
     assert load_key_file(key_file)[0] == key
     assert stat.S_IMODE(key_file.stat().st_mode) == 0o600
+
+
+async def _until(predicate, timeout_s: float, step_s: float = 0.05) -> bool:
+    """Poll ``predicate`` every step_s until it holds or timeout_s [s] passed."""
+    import asyncio
+
+    deadline = time.monotonic() + timeout_s
+    for _ in range(int(timeout_s / step_s) + 1):
+        if predicate() or time.monotonic() > deadline:
+            break
+        await asyncio.sleep(step_s)
+    return bool(predicate())
+
+
+async def test_gcs_serve_sim_with_a_signing_key_flies_the_embedded_simulator_signed(tmp_path):
+    """`gcs serve --sim --signing-key FILE` (serve_cmd.signed_sim_flight): the embedded
+    simulator gets the key (MAV_SIGN_CFG 1: it handles only signed commands) and the web
+    app's MAVSDK reaches it through a SigningProxy, so its heartbeat verifies and its arm is
+    accepted; nothing is dropped; the key appears in no counter or URL."""
+    import asyncio
+
+    from gcs.cli.serve_cmd import signed_sim_flight
+    from gcs.web.settings import WebSettings
+
+    key_file = tmp_path / "link.key"
+    key = create_key_file(key_file)
+    flight = signed_sim_flight(key_file)(WebSettings(sim=True))
+    assert flight.sim is not None and flight.sim.signed
+    await flight.start()
+    try:
+        assert flight.sim.running, flight.sim.exit_reason()
+        assert flight.url and flight.url != flight.sim._proc.url  # MAVSDK talks to the proxy
+        vehicle = flight.vehicle
+        t0 = time.monotonic()
+        assert await _until(lambda: flight.connected_once, 20.0), flight.connect_error
+        armed_at = None
+        while armed_at is None and time.monotonic() - t0 < 40.0:  # preflight: EKF, GPS
+            try:
+                await vehicle.arm()
+                armed_at = time.monotonic()
+            except Exception:  # VehicleError while the simulator's preflight is not ready
+                await asyncio.sleep(0.5)
+        assert armed_at is not None, "a signed arm was never accepted"
+        assert await _until(lambda: vehicle.snapshot().armed, 3.0)
+        await vehicle.disarm()
+        c = flight.sim.signing_counters()
+        assert c["to_vehicle"] > 10 and c["to_mavsdk"] > 50, c
+        assert c["dropped_unsigned"] == c["dropped_bad_signature"] == c["dropped_replayed"] == 0
+        assert key.hex() not in json.dumps(c) + flight.url
+    finally:
+        await flight.stop()
+    assert not flight.sim.running
+
+
+def test_gcs_serve_sim_signing_key_cli_arms_the_signed_embedded_simulator(tmp_path):
+    """`gcs serve --sim --signing-key FILE` end to end: the server starts, its link to the
+    signed simulator comes up, and an arm from the web API is believed (200: telemetry shows
+    armed), which a MAV_SIGN_CFG 1 vehicle only does for a signed command. The key is in no
+    output and no API answer."""
+    import os
+    import queue
+    import signal
+    import subprocess
+    import sys
+    import threading
+    from urllib.parse import urlsplit
+
+    import httpx
+
+    key_file = tmp_path / "link.key"
+    key = create_key_file(key_file)
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "gcs.cli.main", "serve", "--sim", "--signing-key", str(key_file),
+         "--port", "0", "--missions", str(tmp_path / "missions")],
+        stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True,
+        env={**os.environ, "PYTHONUNBUFFERED": "1"})
+    lines: queue.Queue[str] = queue.Queue()
+    threading.Thread(target=lambda: [lines.put(x) for x in proc.stdout or ()],
+                     daemon=True).start()
+    try:
+        printed, url = [], None
+        deadline = time.monotonic() + 30.0
+        while url is None and time.monotonic() < deadline and proc.poll() is None:
+            try:
+                printed.append(lines.get(timeout=0.5))
+            except queue.Empty:
+                continue
+            m = re.search(r"(http://\S+#token=\S+)", printed[-1])
+            url = m.group(1) if m else None
+        assert url is not None, printed
+        assert "signed MAVLink link" in "".join(printed)
+        parts = urlsplit(url)
+        http = httpx.Client(base_url=f"{parts.scheme}://{parts.netloc}", timeout=10.0,
+                            headers={"Authorization": "Bearer "
+                                     + parts.fragment.removeprefix("token=")})
+        state: dict = {}
+        deadline = time.monotonic() + 40.0
+        while time.monotonic() < deadline:
+            state = http.get("/api/vehicle/state").json()
+            if state["link"]["state"] == "ok":
+                break
+            time.sleep(0.5)
+        assert state["link"]["state"] == "ok", state
+        r = None
+        while time.monotonic() < deadline + 30.0:  # the simulator's preflight (EKF, GPS)
+            r = http.post("/api/vehicle/arm")
+            if r.status_code == 200:
+                break
+            time.sleep(1.0)
+        assert r is not None and r.status_code == 200, r.text if r is not None else None
+        assert key.hex() not in json.dumps(http.get("/api/vehicle/state").json())
+        assert key.hex() not in "".join(printed)
+    finally:
+        proc.send_signal(signal.SIGINT)
+        try:
+            proc.wait(20)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait(5)
