@@ -42,8 +42,9 @@ def test_list_and_download_a_recorded_flight(capsys, flights, tmp_path):
     rc, out = run(capsys, "download", f["id"], "--dir", str(flights.root), "-o", str(dest))
     assert rc == 0 and out["size_bytes"] == 48
     assert dest.read_bytes() == flights.file(f["id"], "tlog").read_bytes()
+    # a --dir given but missing is a typo to report, not an empty list
     rc, out = run(capsys, "list", "--dir", str(tmp_path / "none"))
-    assert rc == 0 and out["flights"] == []
+    assert rc == 2 and out["problems"][0]["loc"] == "--dir"
 
 
 @pytest.mark.parametrize("argv,loc", [
@@ -105,7 +106,7 @@ def test_tlog_needs_a_udp_link(capsys, tmp_path):
     for extra in (["--in-process"], ["--connect", "serial:///dev/ttyUSB0:57600"]):
         capsys.readouterr()
         rc = main(["fly", str(mission), *extra, "--tlog", str(tmp_path / "x.tlog")])
-        assert rc == 2 and "--tlog needs a UDP MAVLink link" in capsys.readouterr().err
+        assert rc == 2 and "--tlog: needs a UDP MAVLink link" in capsys.readouterr().err
 
 
 @pytest.mark.mavlink

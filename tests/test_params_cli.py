@@ -52,7 +52,7 @@ def test_show_reports_problems_with_line_numbers(tmp_path, capsys):
 
 def test_show_missing_file(tmp_path, capsys):
     code, _, err = run(capsys, "params", "show", str(tmp_path / "none.params"))
-    assert code == 2 and "file not found" in err
+    assert code == 2 and "none.params: no such file" in err
 
 
 @pytest.mark.mavlink
@@ -80,7 +80,7 @@ def test_show_unknown_vehicle_lists_the_known_ones(capsys):
     code, out, _ = run(capsys, "params", "show", "nohexa", "--json")
     obj = json.loads(out)
     assert code == 2 and obj == {"ok": False, "problems": [{
-        "loc": "file", "msg": "unknown vehicle 'nohexa' and no such file; known vehicles: "
+        "loc": "FILE", "msg": "unknown vehicle 'nohexa' and no such file; known vehicles: "
         "custom_hexa, typhoon_h480"}]}
 
 

@@ -26,6 +26,9 @@ from gcs.logs.flights import KINDS, FlightLogDir, FlightLogError
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
 
 
+DEFAULT_DIR = Path("flights")  # gcs serve's default beside ./missions
+
+
 class _Problem(Exception):
     def __init__(self, loc: str, msg: str, code: int) -> None:
         super().__init__(msg)
@@ -40,7 +43,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     lsub = p.add_subparsers(dest="logs_command", metavar="ACTION", required=True)
 
     def common(q: argparse.ArgumentParser) -> None:
-        q.add_argument("--dir", type=Path, default=Path("flights"), metavar="DIR",
+        q.add_argument("--dir", type=Path, default=None, metavar="DIR",
                        help="the flights directory (gcs serve --flights; default ./flights)")
         q.add_argument("--connect", default=None, metavar="URL",
                        help="the vehicle's logs instead, over MAVSDK (e.g. udpin://0.0.0.0:14540)")
@@ -79,6 +82,15 @@ def _fail(args: argparse.Namespace, p: _Problem) -> int:
     return p.code
 
 
+def _flights_dir(args: argparse.Namespace) -> Path:
+    """--dir (which must exist when given), else ./flights (may not exist yet: no flights)."""
+    if args.dir is None:
+        return DEFAULT_DIR
+    if not args.dir.is_dir():
+        raise _Problem("--dir", f"{args.dir}: no such directory", 2)
+    return args.dir
+
+
 def run_list(args: argparse.Namespace) -> int:
     """Handler of `gcs logs list`."""
     try:
@@ -88,15 +100,16 @@ def run_list(args: argparse.Namespace) -> int:
             text = "".join(f"{e['id']:>4}  {e['date']}  {e['size_bytes']:>10} B\n"
                            for e in rows) or "the vehicle has no logs\n"
             return _finish(args, {"vehicle": args.connect, "logs": rows}, text)
-        flights = FlightLogDir(args.dir).flights()
+        folder = _flights_dir(args)
+        flights = FlightLogDir(folder).flights()
     except _Problem as p:
         return _fail(args, p)
     rows = [f.to_dict() for f in flights]
     text = "".join(
         f"{f.id}  {f.outcome or '-':<14} "
         + "  ".join(f"{k} {n} B" for k, n in f.files.items()) + "\n" for f in flights
-    ) or f"no flights in {args.dir}\n"
-    return _finish(args, {"dir": str(args.dir), "flights": rows}, text)
+    ) or f"no flights in {folder}\n"
+    return _finish(args, {"dir": str(folder), "flights": rows}, text)
 
 
 def run_download(args: argparse.Namespace) -> int:
@@ -113,7 +126,7 @@ def run_download(args: argparse.Namespace) -> int:
 
 def _copy_flight_file(args: argparse.Namespace) -> dict[str, Any]:
     try:
-        src = FlightLogDir(args.dir).open_path(args.id, args.kind)
+        src = FlightLogDir(_flights_dir(args)).open_path(args.id, args.kind)
     except FlightLogError as e:
         raise _Problem("id" if e.loc == "flight_id" else e.loc, e.msg, EXIT_BAD_INPUT) from None
     dest = args.output or Path(src.name)

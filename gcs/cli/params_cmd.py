@@ -31,7 +31,7 @@ from airframe.params import (
     save_param_file,
     values_equal,
 )
-from gcs.cli.output import Progress, emit_json
+from gcs.cli.output import Progress, emit_json, input_file_problem
 from gcs.offboard.signing_proxy import (
     add_signing_argument,
     signing_link_problem,
@@ -146,19 +146,23 @@ def _fail(args: argparse.Namespace, message: str, code: int = 2, loc: str = "veh
     if getattr(args, "json", False):
         emit_json({"ok": False, "problems": [{"loc": loc, "msg": message}], **extra})
     else:
-        sys.stderr.write(f"gcs params: {message}\n")
+        sys.stderr.write(f"gcs params: {loc}: {message}\n")
     return code
 
 
 def _load(args: argparse.Namespace) -> ParamSet | int:
     unknown = unknown_vehicle(args.file)
     if unknown is not None:
-        return _fail(args, unknown, loc="file")
+        return _fail(args, unknown, loc="FILE")
     path = resolve_file(args.file)
+    missing = input_file_problem(path, str(args.file))
+    if missing is not None:  # bad input, reported before any connection is tried
+        return _fail(args, missing["msg"].removeprefix(f"{path}: "), loc=missing["loc"])
     try:
         return load_param_file(path, allow_unknown=getattr(args, "allow_unknown", False))
     except ParamFileError as exc:
-        problems = [{"loc": f"{path}:{ln}", "msg": msg, "line": ln} for ln, msg in exc.problems]
+        problems = [{"loc": f"{path}:{ln}" if ln else str(path), "msg": msg, "line": ln}
+                    for ln, msg in exc.problems]
         if args.json:
             emit_json({"ok": False, "file": str(path), "problems": problems})
         else:
@@ -318,7 +322,9 @@ def cmd_download(args: argparse.Namespace) -> int:
 
     path = Path(args.file)
     if path.exists() and not args.force:
-        return _fail(args, f"{path} exists; add --force to overwrite", loc="file")
+        return _fail(args, f"{path} exists; add --force to overwrite", loc="FILE")
+    if not path.parent.is_dir():  # bad input, before connecting
+        return _fail(args, f"{path.parent}: no such directory", loc="FILE")
 
     async def run():
         link = await _connect(args, connect)
@@ -334,7 +340,7 @@ def cmd_download(args: argparse.Namespace) -> int:
     try:
         save_param_file(path, params, comment=f"Downloaded from {args.connect}")
     except (OSError, ParamError) as exc:
-        return _fail(args, f"cannot write {path}: {exc}", loc="file")
+        return _fail(args, f"cannot write {path}: {exc}", loc="FILE")
     known = sum(1 for n in params.names() if n in PARAM_META)
     if args.json:
         emit_json({"ok": True, "file": str(path), "connect": args.connect, "count": len(params),
@@ -356,7 +362,7 @@ def cmd_list(args: argparse.Namespace) -> int:
 
     if args.connect is None and args.file is None:
         return _fail(args, "give a parameter FILE (or vehicle name) or --connect URL",
-                     loc="file")
+                     loc="FILE")
     if args.connect is not None:
         from gcs.offboard.params_sync import ParamSyncError, connect, download
         from gcs.params.vehicle_metadata import fetch_vehicle_metadata
