@@ -1,13 +1,15 @@
-"""`gcs scenario list|run|report`: the thesis experiments as headless regression scenarios.
+"""`gcs scenario list|run|report|sweep`: the thesis experiments as headless scenarios.
 
     gcs scenario list
     gcs scenario run wind-gust-circle                      # every controller it lists
     gcs scenario run all --controller trajectory --json
     gcs scenario run my-scenario.json --transport mavlink --out out/mine
     gcs scenario report                                    # runs all, writes docs/results/
+    gcs scenario sweep sweeps/gust-envelope.json --jobs 2  # envelope (docs/sweeps.md)
 
 Exit status (run, report): 0 every expectation met; 1 an expectation failed or a run could
-not be carried out; 2 bad input (unknown scenario, invalid file, bad option).
+not be carried out; 2 bad input (unknown scenario, invalid file, bad option). Sweep: 0 every
+run flown, 1 a run could not be flown (an error row), 2 bad input.
 """
 
 from __future__ import annotations
@@ -64,6 +66,10 @@ def register(sub: argparse._SubParsersAction) -> None:
                     help="also write the small comparison figures the README links (e.g. "
                     "docs/results/curated)")
     gp.set_defaults(func=cmd_report)
+
+    from gcs.cli.sweep_cmd import register_sweep
+
+    register_sweep(ss)
     p.set_defaults(func=lambda args: (p.print_help(), 2)[1])
 
 
