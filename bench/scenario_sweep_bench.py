@@ -3,9 +3,15 @@
 The wind-gust-circle scenario (Typhoon H480, circle r = 2 m around a 0.6 m pillar at 0.5 m/s)
 with its wind replaced by a step gust towards the south-west of each strength [m/s] and
 duration [s], switched on at the scenario's time (16 s, vehicle on the south-west side);
-each run lasts until 25 s after the gust ends. Every (strength, duration) cell is flown
-in-process with every controller; reported: the collision rate per controller, and per cell
-whether it collided, the minimum clearance and the maximum deviation from the path.
+each run lasts until 25 s after the gust ends (end_s = 41 s + duration). Every (strength,
+duration) cell is flown in-process with every controller; reported: the collision rate per
+controller, and per cell whether it collided, the minimum clearance and the maximum deviation
+from the path.
+
+A thin client of the sweep engine (gcs.scenario.sweep, docs/sweeps.md): the grid is a
+``streamline.sweep/1`` document built here and flown by the local engine; each run's seed
+comes from (``--seed``, cell, repeat) like every sweep's. The general tool, with resume,
+tables, heatmaps and Ray, is ``gcs scenario sweep`` (sweeps/gust-envelope.json).
 
     python -m bench.scenario_sweep_bench [--json] [--strengths 3,5,7,9,11]
         [--durations 4,7,10,13,16] [--controllers velocity,geometric,trajectory] [--jobs 2]
@@ -14,12 +20,8 @@ whether it collided, the minimum clearance and the maximum deviation from the pa
 from __future__ import annotations
 
 import argparse
-import copy
-import json
-import math
 import sys
 import time
-from concurrent.futures import ProcessPoolExecutor, as_completed
 from typing import Any
 
 SCENARIO = "wind-gust-circle"
@@ -28,63 +30,60 @@ DURATIONS_S = (4.0, 7.0, 10.0, 13.0, 16.0)
 CONTROLLERS = ("velocity", "geometric", "trajectory")
 DIRECTION_DEG = 225.0  # the air moves towards the south-west (outwards on that side)
 SETTLE_AFTER_S = 25.0
+GUST_ON_S = 16.0  # the scenario's own onset
 
 
-def _gust_scenario(strength_m_s: float, duration_s: float) -> Any:
-    from gcs.scenario.loader import resolve, scenario_from_dict
+def sweep_doc(strengths: tuple[float, ...], durations: tuple[float, ...],
+              controllers: tuple[str, ...], seed: int = 0) -> dict[str, Any]:
+    """The bench's grid as a streamline.sweep/1 document."""
+    return {"schema": "streamline.sweep/1", "name": "gust-bench", "scenario": SCENARIO,
+            "seed": seed,
+            "axes": [{"name": "strength_m_s", "list": list(strengths)},
+                     {"name": "duration_s", "list": list(durations)},
+                     {"name": "direction_deg", "list": [DIRECTION_DEG]}],
+            "derived": [{"path": "world.wind[0].steps[0].vel_ned_m_s",
+                         "wind_vector": {"speed": "strength_m_s",
+                                         "towards_deg": "direction_deg"}},
+                        {"path": "world.wind[0].steps[1].t_s", "sum": [GUST_ON_S, "duration_s"]},
+                        {"path": "end_s", "sum": [GUST_ON_S + SETTLE_AFTER_S, "duration_s"]}],
+            "controllers": list(controllers),
+            "metrics": ["collision", "min_clearance_m", "max_deviation_m", "reconverge_s"]}
 
-    path = resolve(SCENARIO)[0]
-    raw = copy.deepcopy(json.loads(path.read_text()))
-    t_on = raw["world"]["wind"][0]["steps"][0]["t_s"]
-    a = math.radians(DIRECTION_DEG)
-    vel = [round(strength_m_s * math.cos(a), 6), round(strength_m_s * math.sin(a), 6), 0.0]
-    raw["world"]["wind"] = [{"type": "steps", "steps": [
-        {"t_s": t_on, "vel_ned_m_s": vel},
-        {"t_s": t_on + duration_s, "vel_ned_m_s": [0.0, 0.0, 0.0]}]}]
-    raw["end_s"] = max(float(raw["end_s"]), t_on + duration_s + SETTLE_AFTER_S)
-    raw["name"] = f"{SCENARIO}-{strength_m_s:g}ms-{duration_s:g}s"
-    return scenario_from_dict(raw, path.parent, source=str(path))
 
-
-def fly_cell(strength_m_s: float, duration_s: float, controller: str, seed: int = 0
-             ) -> dict[str, Any]:
-    """One run of the sweep: its collision, clearance, deviation and re-convergence."""
-    from gcs.scenario.run import run_scenario
-
-    r = run_scenario(_gust_scenario(strength_m_s, duration_s), controller, seed=seed)
-    m = r.metrics
-    return {"strength_m_s": strength_m_s, "duration_s": duration_s, "controller": controller,
-            "error": r.error, "collision": m.get("collision"),
+def _cell_row(row: dict[str, Any]) -> dict[str, Any]:
+    m = row["metrics"]
+    return {"strength_m_s": row["params"]["strength_m_s"],
+            "duration_s": row["params"]["duration_s"], "controller": row["controller"],
+            "error": row["error"], "collision": m.get("collision"),
             "min_clearance_m": m.get("min_clearance_m"),
             "max_deviation_m": m.get("max_deviation_m"), "reconverge_s": m.get("reconverge_s"),
-            "wall_s": round(r.wall_s, 2)}
+            "seed": row["seed"], "wall_s": round(row["wall_s"], 2)}
 
 
 def run(strengths: tuple[float, ...] = STRENGTHS_M_S, durations: tuple[float, ...] = DURATIONS_S,
         controllers: tuple[str, ...] = CONTROLLERS, jobs: int = 2, seed: int = 0,
         progress: bool = True) -> dict[str, Any]:
     """Fly the sweep; returns the collision rate per controller and every cell's figures."""
-    cells = [(s, d, c) for s in strengths for d in durations for c in controllers]
+    from gcs.scenario.sweep import sweep_from_dict
+    from gcs.scenario.sweep.cells import runs
+    from gcs.scenario.sweep.engines import LocalEngine
+
+    sweep = sweep_from_dict(sweep_doc(strengths, durations, controllers, seed))
+    todo = list(runs(sweep))
     t0 = time.perf_counter()
     rows: list[dict[str, Any]] = []
 
-    def note(row: dict[str, Any]) -> None:
+    def note(raw: dict[str, Any]) -> None:
+        row = _cell_row(raw)
         rows.append(row)
         if progress:
             what = "ERROR" if row["error"] else ("COLLISION" if row["collision"] else "safe")
-            sys.stderr.write(f"\r[{len(rows)}/{len(cells)}] {row['controller']:10s} "
+            sys.stderr.write(f"\r[{len(rows)}/{len(todo)}] {row['controller']:10s} "
                              f"{row['strength_m_s']:4.1f} m/s {row['duration_s']:4.1f} s: "
                              f"{what}\x1b[K")
             sys.stderr.flush()
 
-    if jobs <= 1:
-        for s, d, c in cells:
-            note(fly_cell(s, d, c, seed))
-    else:
-        with ProcessPoolExecutor(max_workers=jobs) as pool:
-            futures = [pool.submit(fly_cell, s, d, c, seed) for s, d, c in cells]
-            for f in as_completed(futures):
-                note(f.result())
+    LocalEngine(jobs).run(todo, note)
     if progress:
         sys.stderr.write("\n")
     key = {c: i for i, c in enumerate(controllers)}

@@ -106,3 +106,27 @@ def test_killed_sweep_resumes_with_every_run_exactly_once(tmp_path, capsys) -> N
     worst = out["worst_cases"][0]
     assert worst["command"].startswith("gcs scenario run ") and Path(
         worst["scenario_file"]).is_file()
+
+
+def test_a_mission_given_to_scenario_run_is_reported_as_a_mission(tmp_path, capsys) -> None:
+    mission = {"schema": "streamline.mission/1", "name": "m",
+               "segments": [{"type": "circle", "center": [0, 0, -1], "radius": -2}]}
+    path = tmp_path / "m.json"
+    path.write_text(json.dumps(mission))
+    code, out = run_json(capsys, ["scenario", "run", str(path), "--json"])
+    assert code == 2 and out["ok"] is False
+    probs = {p["loc"]: p["msg"] for p in out["problems"]}
+    assert "is a mission (streamline.mission/1), not a scenario" in probs["schema"]
+    assert "must be > 0" in probs["mission.segments[0].radius"]
+
+
+@pytest.mark.slow
+def test_scenario_run_lists_the_files_it_wrote(tmp_path, capsys) -> None:
+    write_tiny(tmp_path)
+    code = main(["scenario", "run", str(tmp_path / "tiny-hover-gust.json"), "--controller",
+                 "velocity", "--no-plots", "--out", str(tmp_path / "o")])
+    assert code == 0
+    wrote = [ln.split()[-1] for ln in capsys.readouterr().out.splitlines()
+             if ln.strip().startswith("wrote ")]
+    assert {Path(p).name for p in wrote} == {"trace.csv", "metrics.json"}
+    assert all(Path(p).is_file() for p in wrote)

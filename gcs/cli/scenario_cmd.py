@@ -81,9 +81,13 @@ def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--json", action="store_true", help="print one JSON object")
 
 
-def _fail(args: argparse.Namespace, message: str, code: int = 2) -> int:
+def _fail(args: argparse.Namespace, message: str, code: int = 2,
+          problems: list[Any] | None = None) -> int:
     if getattr(args, "json", False):
-        emit_json({"ok": False, "error": message})
+        out: dict[str, Any] = {"ok": False, "error": message}
+        if problems is not None:
+            out["problems"] = [{"loc": p.location, "msg": p.message} for p in problems]
+        emit_json(out)
     else:
         sys.stderr.write(f"gcs scenario: {message}\n")
     return code
@@ -92,7 +96,46 @@ def _fail(args: argparse.Namespace, message: str, code: int = 2) -> int:
 def _load(spec: str) -> list[Any]:
     from gcs.scenario.loader import load_scenario, resolve
 
-    return [load_scenario(p) for p in resolve(spec)]
+    paths = resolve(spec)
+    for p in paths:
+        _refuse_mission(p)
+    return [load_scenario(p) for p in paths]
+
+
+def _refuse_mission(path: Path) -> None:
+    """A mission file (streamline.mission/1 or a QGC .plan) given where a scenario belongs:
+    say so, and report it against the mission schema (ScenarioError)."""
+    import json
+
+    from gcs.mission.io import load_mission
+    from gcs.mission.validation import MissionError, Problem
+    from gcs.scenario.loader import ScenarioError
+
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError):
+        return  # the scenario loader reports it
+    is_plan = isinstance(data, dict) and data.get("fileType") == "Plan"
+    if not (isinstance(data, dict) and (data.get("schema") == "streamline.mission/1"
+                                        or is_plan)):
+        return
+    kind = "a QGroundControl .plan" if is_plan else "a mission (streamline.mission/1)"
+    head = Problem("schema", f"{path} is {kind}, not a scenario (streamline.scenario/1): "
+                   "fly it with `gcs fly`, or give it as a scenario's \"mission\" "
+                   "(docs/scenarios.md)")
+    try:
+        if not is_plan:
+            load_mission(path)
+        found: list[Problem] = []
+    except MissionError as exc:
+        found = [Problem("mission" + (f".{p.location}" if p.location else ""), p.message)
+                 for p in exc.problems]
+    if found:
+        head = Problem(head.location, head.message + f"; as a mission it has {len(found)} "
+                       "problem(s), listed below")
+    else:
+        head = Problem(head.location, head.message + "; as a mission it is valid")
+    raise ScenarioError([head, *found], str(path))
 
 
 def cmd_list(args: argparse.Namespace) -> int:
@@ -176,7 +219,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         scenarios = _load(args.scenario)
         plan, skipped = _plan(scenarios, args.controller, args.transport, strict=True)
     except ScenarioError as exc:
-        return _fail(args, str(exc))
+        return _fail(args, str(exc), problems=exc.problems)
     except ValueError as exc:
         return _fail(args, str(exc))
     if not args.json:
@@ -191,6 +234,8 @@ def cmd_run(args: argparse.Namespace) -> int:
         for r in results:
             sys.stdout.write(f"{r.scenario:30s} {r.controller:10s} {r.transport:9s} "
                              f"{_line(r)}\n")
+            for what, path in r.files.items():
+                sys.stdout.write(f"  wrote {what:10s} {path}\n")
         sys.stdout.write(f"outputs: {args.out}\n")
     return 0 if ok else 1
 
