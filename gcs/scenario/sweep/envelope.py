@@ -79,6 +79,10 @@ def heatmaps(sweep: Sweep, rows: list[dict[str, Any]], metric: str, path: Path) 
     return path
 
 
+def _dash(v: Any) -> str:
+    return "-" if v is None else str(v)
+
+
 def _fmt(v: Any) -> str:
     return f"{v:g}" if isinstance(v, float) else str(v)
 
@@ -159,11 +163,13 @@ def _markdown(sweep: Sweep, rows: list[dict[str, Any]], per_ctl: dict[str, Any],
              f"controllers x {sweep.repeats} repeat(s) = {sweep.n_runs} runs; {len(rows)} "
              f"rows. Axes: {axes}.", "",
              "| controller | runs flown | errors | collisions | collision rate | "
-             "min clearance [m] |", "|---|---|---|---|---|---|"]
+             "min clearance [m] | max deviation [m] | slowest return [s] | not back by the "
+             "end |", "|---|---|---|---|---|---|---|---|---|"]
     for c, v in per_ctl.items():
         rate = "-" if v["collision_rate"] is None else f"{100 * v['collision_rate']:.1f} %"
         lines.append(f"| {c} | {v['runs']} | {v['errors']} | {v['collisions']} | {rate} | "
-                     f"{v['min_clearance_m']} |")
+                     f"{_dash(v['min_clearance_m'])} | {_dash(v['max_deviation_m'])} | "
+                     f"{_dash(v.get('reconverge_s_max'))} | {_dash(v.get('not_reconverged'))} |")
     lines += [""] + [f"![{p.stem}]({p.name})" for p in figs] + [
         "", "## Where each controller collides", ""] + [f"- {t}" for t in btext]
     lines += ["", "## Worst cases (smallest clearance; re-fly with plots)", ""]

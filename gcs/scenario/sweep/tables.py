@@ -66,8 +66,20 @@ def controller_summary(sweep: Sweep, rows: list[dict[str, Any]]) -> dict[str, An
         hits = sum(1 for r in flown if r["outcome"] == "collision")
         out[ctl] = {"runs": len(flown), "errors": len(mine) - len(flown), "collisions": hits,
                     "collision_rate": round(hits / len(flown), 4) if flown else None,
-                    "min_clearance_m": _min_clearance(flown)}
+                    "min_clearance_m": _min_clearance(flown),
+                    "max_deviation_m": _largest(flown, "max_deviation_m")}
+        if "reconverge_s" in sweep.metrics:
+            safe = [r for r in flown if r["outcome"] == "safe"]
+            out[ctl]["reconverge_s_max"] = _largest(safe, "reconverge_s")
+            out[ctl]["not_reconverged"] = sum(
+                1 for r in safe if r["metrics"].get("reconverge_s") is None)
     return out
+
+
+def _largest(rows: list[dict[str, Any]], metric: str) -> float | None:
+    vals = [r["metrics"].get(metric) for r in rows]
+    vals = [v for v in vals if v is not None]
+    return round(max(vals), 4) if vals else None
 
 
 def grid(sweep: Sweep, rows: list[dict[str, Any]], controller: str,
