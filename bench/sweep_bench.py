@@ -9,10 +9,11 @@ the projected wall time of the --fine gust sweep on a cluster.
    rows must be identical (wall time and version aside).
 2. Ray's overhead per task: ``--noop`` tasks that return at once, submitted together to the
    same Ray; (wall time x CPUs) / tasks = the CPU time Ray spends per task beyond the work.
-3. Projection: the --fine gust sweep's runs x the measured per-run cost [s] (mean row wall
-   time under the local engine, on one worker of this machine) / ``--cores`` cores, plus
-   Ray's overhead per task x runs / cores. The per-run cost is this machine's at the load it
-   had: ``load_avg_1min`` is reported with it (a busy machine inflates it).
+3. Projection: the --fine gust sweep's runs x the measured per-run cost [s] / ``--cores``
+   cores, plus Ray's overhead per task x runs / cores. The per-run cost is the mean CPU time
+   of a run's worker process (one core of this machine, the runs' own work, independent of
+   how busy the machine was); the mean wall time per run here is reported beside it with
+   ``load_avg_1min`` (a busy machine inflates the wall time, not the CPU time).
 
     python -m bench.sweep_bench [--json] [--runs 6] [--jobs 2] [--cores 100] [--noop 200]
         [--no-ray]
@@ -79,10 +80,12 @@ def run(n_runs: int = 6, jobs: int = 2, cores: int = 100, noop: int = 200,
                            "load_avg_1min_before": round(os.getloadavg()[0], 2),
                            "cpu_count": os.cpu_count()}
     local_rows, local_wall = _fly(LocalEngine(jobs), todo)
-    per_run_s = sum(r["wall_s"] for r in local_rows) / len(local_rows)
+    wall_per_run = sum(r["wall_s"] for r in local_rows) / len(local_rows)
+    per_run_s = sum(r["cpu_s"] for r in local_rows) / len(local_rows)
     out["local"] = {"wall_s": round(local_wall, 2),
                     "runs_per_min": round(60.0 * len(todo) / local_wall, 2),
-                    "mean_run_wall_s": round(per_run_s, 2),
+                    "mean_run_wall_s": round(wall_per_run, 2),
+                    "mean_run_cpu_s": round(per_run_s, 2),
                     "errors": sum(r["outcome"] == "error" for r in local_rows)}
     overhead_ms = 0.0
     if use_ray and importlib.util.find_spec("ray") is not None:
@@ -112,7 +115,9 @@ def run(n_runs: int = 6, jobs: int = 2, cores: int = 100, noop: int = 200,
         out["ray"] = {"error": "not measured (--no-ray or Ray not installed)"}
     proj_s = fine.n_runs * (per_run_s + overhead_ms / 1000.0) / cores
     out["projection"] = {"sweep": "gust-envelope --fine", "runs": fine.n_runs, "cores": cores,
-                         "per_run_s": round(per_run_s, 2), "wall_s": round(proj_s, 1),
+                         "per_run_cpu_s": round(per_run_s, 2),
+                         "per_run_wall_s_here": round(wall_per_run, 2),
+                         "wall_s": round(proj_s, 1),
                          "wall_min": round(proj_s / 60.0, 1),
                          "one_core_h": round(fine.n_runs * per_run_s / 3600.0, 2)}
     out["load_avg_1min_after"] = round(os.getloadavg()[0], 2)
@@ -141,7 +146,7 @@ def main(argv: list[str] | None = None) -> int:
     w = sys.stdout.write
     lo, ry, pr = res["local"], res["ray"], res["projection"]
     w(f"local ({args.jobs} workers): {lo['runs_per_min']} runs/min, {lo['mean_run_wall_s']} s "
-      f"per run (load {res['load_avg_1min_before']})\n")
+      f"wall, {lo['mean_run_cpu_s']} s CPU per run (load {res['load_avg_1min_before']})\n")
     if "error" in ry:
         w(f"ray: {ry['error']}\n")
     else:

@@ -33,12 +33,13 @@ def write_tables(sweep: Sweep, rows: list[dict[str, Any]], out: Path) -> list[Pa
         with path.open("w", newline="") as fh:
             w = csv.writer(fh)
             w.writerow(["run_id", "cell", *names, "repeat", "transport", "seed", "outcome",
-                        *sweep.metrics, "error", "wall_s", "version"])
+                        *sweep.metrics, "error", "wall_s", "cpu_s", "version"])
             for r in mine:
                 w.writerow([r["run_id"], r["cell"], *(r["params"].get(n) for n in names),
                             r["repeat"], r["transport"], r["seed"], r["outcome"],
                             *(_csv(r["metrics"].get(m)) for m in sweep.metrics),
-                            r["error"] or "", r["wall_s"], r["version"]])
+                            r["error"] or "", r["wall_s"], _csv(r.get("cpu_s")),
+                            r["version"]])
         files.append(path)
     return files
 

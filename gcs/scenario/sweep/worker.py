@@ -3,9 +3,9 @@
 ``fly_run`` is what every engine calls, in this process, a pool worker or a Ray task. It
 builds the cell's scenario, flies it with ``gcs.scenario.run.run_scenario`` (no outputs
 written) and returns the row: the run's identity, parameters and seed, the chosen metrics,
-the outcome (``collision``, ``safe`` or ``error``), the error text, the wall time [s] and the
-software version. A run that cannot be flown, or raises, is an ``error`` row, never an
-exception: one bad cell does not stop a sweep of thousands.
+the outcome (``collision``, ``safe`` or ``error``), the error text, the wall time and the CPU
+time of this process [s] and the software version. A run that cannot be flown, or raises,
+is an ``error`` row, never an exception: one bad cell does not stop a sweep of thousands.
 """
 
 from __future__ import annotations
@@ -18,9 +18,9 @@ from typing import Any
 from gcs.scenario.sweep.cells import RunSpec
 
 ROW_FIELDS = ("run_id", "cell", "params", "controller", "transport", "repeat", "seed",
-              "outcome", "error", "metrics", "wall_s", "version")
+              "outcome", "error", "metrics", "wall_s", "cpu_s", "version")
 # Fields that depend on the machine, not on the run (left out when rows are compared).
-VOLATILE_FIELDS = ("wall_s", "version")
+VOLATILE_FIELDS = ("wall_s", "cpu_s", "version")
 
 
 def _clean(value: Any) -> Any:
@@ -37,7 +37,7 @@ def fly_run(run: RunSpec) -> dict[str, Any]:
     from gcs.scenario.run import run_scenario
 
     logging.getLogger("gcs").setLevel(logging.WARNING)
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     metrics: dict[str, Any] = {}
     error: str | None = None
     try:
@@ -54,7 +54,8 @@ def fly_run(run: RunSpec) -> dict[str, Any]:
     return {"run_id": run.run_id, "cell": run.cell, "params": run.params,
             "controller": run.controller, "transport": run.transport, "repeat": run.repeat,
             "seed": run.seed, "outcome": outcome, "error": error, "metrics": metrics,
-            "wall_s": round(time.perf_counter() - t0, 3), "version": run.version}
+            "wall_s": round(time.perf_counter() - t0, 3),
+            "cpu_s": round(time.process_time() - c0, 3), "version": run.version}
 
 
 def comparable(row: dict[str, Any]) -> dict[str, Any]:
