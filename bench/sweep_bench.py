@@ -94,7 +94,7 @@ def run(n_runs: int = 6, jobs: int = 2, cores: int = 100, noop: int = 200,
         engine = RayEngine(jobs)
         t0 = time.perf_counter()
         try:
-            engine._init()
+            engine.start()
         except EngineError as exc:
             out["ray"] = {"error": str(exc)}
         else:

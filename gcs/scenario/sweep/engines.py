@@ -82,7 +82,8 @@ class RayEngine:
         self.jobs = max(1, int(jobs))
         self.workers = self.jobs
 
-    def _init(self) -> bool:
+    def start(self) -> bool:
+        """Start a local Ray or connect to the cluster; False if Ray was already up."""
         import ray
 
         if ray.is_initialized():
@@ -110,7 +111,7 @@ class RayEngine:
         """Submit every run as a task; rows arrive as tasks finish."""
         import ray
 
-        started = self._init()
+        started = self.start()
         try:
             task = ray.remote(num_cpus=1, max_retries=2)(fly_run)
             pending = [task.remote(r) for r in runs]
