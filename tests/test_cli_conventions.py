@@ -38,6 +38,7 @@ BAD_INPUT: dict[str, tuple[list[str], str]] = {
     "scenario list": (["--bogus-option"], "arguments"),
     "scenario run": ([f"{MISSING}.json"], f"{MISSING}.json"),
     "scenario report": ([f"{MISSING}.json"], f"{MISSING}.json"),
+    "scenario sweep": ([f"{MISSING}.json"], f"{MISSING}.json"),
     "serve": (["--connect", "udpin://127.0.0.1:14999", "--signing-key", f"{MISSING}.key"],
               "--signing-key"),
     "params show": ([f"{MISSING}.params"], f"{MISSING}.params"),
@@ -58,11 +59,6 @@ NO_JSON = {"serve"}
 # Commands whose output is JSON with or without --json (the field sample is a JSON document).
 ALWAYS_JSON = {"mission field"}
 
-# Commands in modules other helpers own this session (gcs/cli/scenario_cmd.py, params_cmd.py),
-# converting to gcs.cli.output.emit_problems in their branches: checked, but not required to
-# pass here until they land. Remove an entry once its command conforms.
-CONVERTED_ELSEWHERE = {"scenario run", "scenario report",
-}
 
 
 def _leaves(parser: argparse.ArgumentParser, prefix: tuple[str, ...] = ()
@@ -112,8 +108,6 @@ def test_figure_reporting_commands_take_json(command: str):
 
 @pytest.mark.parametrize("command", sorted(BAD_INPUT))
 def test_bad_input_exits_2_with_the_problems_shape(command: str, capsys):
-    if command in CONVERTED_ELSEWHERE:
-        pytest.xfail(f"{command}: converted in another helper's branch this session")
     argv, loc = BAD_INPUT[command]
     json_flag = [] if command in NO_JSON else ["--json"]
     code, out, err = _run(capsys, [*command.split(), *argv, *json_flag])

@@ -92,17 +92,21 @@ def test_bad_input_exits_2_with_the_location(tmp_path: Path, capsys) -> None:
     raw["mission"]["segments"][0]["duration_s"] = "long"
     f = write(tmp_path, raw)
     rc, obj = run_json(capsys, ["scenario", "run", str(f), "--json"])
-    assert rc == 2 and obj["ok"] is False
-    assert "controllers: unknown controller(s) ['pid']" in obj["error"]
-    assert "mission.segments[0].duration_s" in obj["error"]
-    rc, obj = run_json(capsys, ["scenario", "run", "no-such-scenario", "--json"])
-    assert rc == 2 and "unknown scenario 'no-such-scenario'" in obj["error"]
-    rc, obj = run_json(capsys, ["scenario", "run", str(write(tmp_path, TINY, "ok.json")),
-                                "--controller", "geometric", "--json"])
-    assert rc == 2 and "does not list controller geometric" in obj["error"]
-    rc, obj = run_json(capsys, ["scenario", "run", str(tmp_path / "ok.json"),
-                                "--transport", "mavlink", "--json"])
-    assert rc == 2 and "does not list the mavlink transport" in obj["error"]
+    assert rc == 2 and obj["ok"] is False and set(obj) == {"ok", "problems"}
+    found = {(p["loc"], p["msg"]) for p in obj["problems"]}
+    assert any(loc == "controllers" and "unknown controller(s) ['pid']" in msg
+               for loc, msg in found), found
+    assert any(loc == "mission.segments[0].duration_s" for loc, _ in found), found
+
+    def msgs(argv):
+        rc, obj = run_json(capsys, ["scenario", "run", *argv, "--json"])
+        assert rc == 2 and obj["ok"] is False
+        return " | ".join(p["msg"] for p in obj["problems"])
+
+    assert "unknown scenario 'no-such-scenario'" in msgs(["no-such-scenario"])
+    ok = str(write(tmp_path, TINY, "ok.json"))
+    assert "does not list controller geometric" in msgs([ok, "--controller", "geometric"])
+    assert "does not list the mavlink transport" in msgs([ok, "--transport", "mavlink"])
 
 
 def test_report_writes_markdown_with_table_and_figures(tmp_path: Path, capsys) -> None:

@@ -20,7 +20,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from gcs.cli.output import Progress, emit_json
+from gcs.cli.output import Progress, emit_json, emit_problems, problem
 from gcs.scenario.model import CONTROLLERS, TRANSPORTS
 
 DEFAULT_OUT = Path("out") / "scenarios"
@@ -83,14 +83,11 @@ def _common(p: argparse.ArgumentParser) -> None:
 
 def _fail(args: argparse.Namespace, message: str, code: int = 2,
           problems: list[Any] | None = None) -> int:
-    if getattr(args, "json", False):
-        out: dict[str, Any] = {"ok": False, "error": message}
-        if problems is not None:
-            out["problems"] = [{"loc": p.location, "msg": p.message} for p in problems]
-        emit_json(out)
-    else:
-        sys.stderr.write(f"gcs scenario: {message}\n")
-    return code
+    """Bad input (exit 2): the located problems (or ``message`` at "scenario") in the CLI's
+    one error shape (gcs.cli.output.emit_problems)."""
+    items = ([problem(p.location or "scenario", p.message) for p in problems] if problems
+             else [problem("scenario", message)])
+    return emit_problems("scenario", items, json_mode=getattr(args, "json", False), code=code)
 
 
 def _load(spec: str) -> list[Any]:
@@ -251,7 +248,9 @@ def cmd_report(args: argparse.Namespace) -> int:
         if args.mavlink:
             extra, _ = _plan(scenarios, args.controller, "mavlink", strict=False)
             plan += extra
-    except (ScenarioError, ValueError) as exc:
+    except ScenarioError as exc:
+        return _fail(args, str(exc), problems=exc.problems)
+    except ValueError as exc:
         return _fail(args, str(exc))
     results = _execute(plan, args.seed, args.out, True, args.json)
     path = write_report(results, scenarios, args.out)

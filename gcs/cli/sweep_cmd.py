@@ -69,7 +69,9 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     try:
         sweep = load_sweep(args.sweep, fine=args.fine)
     except SweepError as exc:
-        return _problems(args, [(p.location, p.message) for p in exc.problems],
+        # a problem of the file as a whole is located at the file as given
+        return _problems(args, [(p.location or str(args.sweep), p.message)
+                                for p in exc.problems],
                          str(exc).splitlines()[0])
     bad = check_cells(sweep)
     if bad:

@@ -68,7 +68,7 @@ def resolve(spec: str) -> list[Path]:
     if p.is_file():
         return [p]
     if p.suffix == ".json" or os.sep in spec:
-        raise ScenarioError([Problem("", f"{spec}: no such scenario file")])
+        raise ScenarioError([Problem(spec, "no such scenario file")])
     candidate = scenario_dir() / f"{spec}.json"
     if candidate.is_file():
         return [candidate]
