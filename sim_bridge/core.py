@@ -34,7 +34,7 @@ import numpy as np
 
 from airframe.params import ParamSet, load_vehicle_params
 from airframe.spec import VehicleSpec, load_vehicle_spec
-from contract.frames import quat_from_euler, quat_normalize, wrap_pi
+from contract.frames import quat_normalize, wrap_pi
 from contract.setpoints import (
     AttitudeSetpoint,
     PositionSetpoint,
@@ -63,6 +63,24 @@ _MODE_IDLE = 0  # armed, rotors at zero thrust (on the ground)
 _MODE_ATT = 1  # attitude setpoint (from position/velocity control or given)
 _MODE_RATE = 2  # body-rate setpoint given
 _MODE_DIRECT = 3  # thrust + moment straight into the mixer
+
+
+def _unit_quat_from_euler(roll: float, pitch: float, yaw: float
+                          ) -> tuple[float, float, float, float]:
+    """quat_normalize(quat_from_euler(roll, pitch, yaw)) in one call (the same arithmetic,
+    so the same bits): the attitude loop's per-step conversion of JSBSim's Euler angles."""
+    cos, sin = math.cos, math.sin
+    cr, sr = cos(0.5 * roll), sin(0.5 * roll)
+    cp, sp = cos(0.5 * pitch), sin(0.5 * pitch)
+    cy, sy = cos(0.5 * yaw), sin(0.5 * yaw)
+    w = cr * cp * cy + sr * sp * sy
+    x = sr * cp * cy - cr * sp * sy
+    y = cr * sp * cy + sr * cp * sy
+    z = cr * cp * sy - sr * sp * cy
+    n = math.sqrt(w * w + x * x + y * y + z * z)
+    if n < 1e-12:
+        return (1.0, 0.0, 0.0, 0.0)
+    return (w / n, x / n, y / n, z / n)
 
 
 @dataclass(frozen=True, slots=True)
@@ -169,7 +187,7 @@ class SimCore:
     def _attitude_q(self) -> tuple[float, float, float, float]:
         """Attitude quaternion now (computed once per physics step)."""
         if self._q_cache_k != self._k:
-            self._q_cache = quat_normalize(quat_from_euler(*self._fdm.euler_rad()))
+            self._q_cache = _unit_quat_from_euler(*self._fdm.euler_rad())
             self._q_cache_k = self._k
         return self._q_cache
 
@@ -345,28 +363,35 @@ class SimCore:
     # -- stepping ---------------------------------------------------------------------------
     def step(self, n: int = 1) -> None:
         """Advance n physics steps."""
-        fdm = self._fdm
+        fdm_step = self._fdm.step
+        rates_frd = self._fdm.rates_frd
         casc = self.cascade
+        update_rates = casc.update_rates
         dt = self.dt_s
         od = self._outer_div
         ad = self._att_div
+        k = self._k
         for _ in range(n):
-            k = self._k
+            # the mode and the outer loop's outputs change only in _outer_tick (below)
             mode = self._mode
-            if mode == _MODE_ATT and k % ad == 0:
-                self._rate_sp = casc.update_attitude(self._attitude_q(), self._q_sp,
-                                                     self._yaw_rate_ff)
-            if mode in (_MODE_ATT, _MODE_RATE):
-                thrusts = casc.update_rates(dt, fdm.rates_frd(), self._rate_sp,
-                                            self._thrust_norm_sp, self._landed)
+            if mode == _MODE_ATT:
+                if k % ad == 0:
+                    self._rate_sp = casc.update_attitude(self._attitude_q(), self._q_sp,
+                                                         self._yaw_rate_ff)
+                thrusts = update_rates(dt, rates_frd(), self._rate_sp, self._thrust_norm_sp,
+                                       self._landed)
+            elif mode == _MODE_RATE:
+                thrusts = update_rates(dt, rates_frd(), self._rate_sp, self._thrust_norm_sp,
+                                       self._landed)
             elif mode == _MODE_DIRECT:
                 thrusts = self._direct_thrusts
             else:
                 thrusts = self._zero
             self._thrusts_cmd = thrusts
-            fdm.step(thrusts)
-            self._k = k + 1
-            if (k + 1) % od == 0:
+            fdm_step(thrusts)
+            k += 1
+            self._k = k
+            if k % od == 0:
                 # sample the new state and run the outer loop (its output acts from the
                 # next physics step), so state read between steps is never stale
                 self._outer_tick()

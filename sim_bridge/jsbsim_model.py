@@ -380,6 +380,19 @@ class JSBSimHexa:
         self.rotor_speed_rad_s = [0.0] * len(spec.rotors)
         self.rotor_thrust_n = [0.0] * len(spec.rotors)
         self.t_s = 0.0
+        # bound once: the per-step path calls these 9 times a step
+        self._force_setters = [n.set_double_value for n in self._force_nodes]
+        self._set_moment = self._moment_node.set_double_value
+        self._set_speed_sum = self._speed_sum_node.set_double_value
+        self._get_w_aero = self._w_aero_node.get_double_value
+        self._run = fdm.run
+        self._get_p = self._n_p.get_double_value
+        self._get_q = self._n_q.get_double_value
+        self._get_r = self._n_r.get_double_value
+        self._get_phi = self._n_phi.get_double_value
+        self._get_theta = self._n_theta.get_double_value
+        self._get_psi = self._n_psi.get_double_value
+        self._wow_getters = [n.get_double_value for n in self._wow_nodes]
 
     # -- stepping
     @property
@@ -390,7 +403,10 @@ class JSBSimHexa:
         return 0.0 if axial < 0.0 else axial
 
     def step(self, thrust_cmd_n: list[float]) -> None:
-        """Advance one physics step with per-rotor thrust commands [N] (clipped to limits)."""
+        """Advance one physics step with per-rotor thrust commands [N] (clipped to limits).
+
+        The per-step hot path: property setters are bound once in __init__, the axial factor
+        is inlined (the same arithmetic as `axial_thrust_factor`)."""
         speeds = self.rotor_speed_rad_s
         thrusts = self.rotor_thrust_n
         ct = self._ct
@@ -400,8 +416,10 @@ class JSBSimHexa:
         sqrt = math.sqrt
         yaw = 0.0
         speed_sum = 0.0
-        ct_eff = ct * self.axial_thrust_factor
-        for i, c in enumerate(thrust_cmd_n):
+        axial = 1.0 - abs(self._get_w_aero()) * _AXIAL_PER_FPS
+        ct_eff = ct * (0.0 if axial < 0.0 else axial)
+        for i, (c, set_force, yaw_gain) in enumerate(
+                zip(thrust_cmd_n, self._force_setters, self._yaw_gain, strict=False)):
             w_cmd = sqrt(c / ct) if c > 0.0 else 0.0
             if w_cmd > w_max:
                 w_cmd = w_max
@@ -410,11 +428,11 @@ class JSBSimHexa:
             speeds[i] = w
             speed_sum += w
             thrusts[i] = t = ct_eff * w * w
-            yaw += self._yaw_gain[i] * t
-            self._force_nodes[i].set_double_value(t * N_TO_LBF)
-        self._moment_node.set_double_value(yaw * NM_TO_LBFFT)
-        self._speed_sum_node.set_double_value(speed_sum)
-        self.fdm.run()
+            yaw += yaw_gain * t
+            set_force(t * N_TO_LBF)
+        self._set_moment(yaw * NM_TO_LBFFT)
+        self._set_speed_sum(speed_sum)
+        self._run()
         self.t_s += self.dt_s
 
     def set_wind_ned(self, n_m_s: float, e_m_s: float, d_m_s: float) -> None:
@@ -427,13 +445,11 @@ class JSBSimHexa:
     # -- state
     def rates_frd(self) -> tuple[float, float, float]:
         """Body rates p, q, r [rad/s]."""
-        return (self._n_p.get_double_value(), self._n_q.get_double_value(),
-                self._n_r.get_double_value())
+        return (self._get_p(), self._get_q(), self._get_r())
 
     def euler_rad(self) -> tuple[float, float, float]:
         """Roll, pitch, yaw [rad] (ZYX, body FRD relative to local NED)."""
-        return (self._n_phi.get_double_value(), self._n_theta.get_double_value(),
-                self._n_psi.get_double_value())
+        return (self._get_phi(), self._get_theta(), self._get_psi())
 
     def position_ned_m(self) -> tuple[float, float, float]:
         """CG position in local NED about the start point [m]."""
@@ -454,7 +470,10 @@ class JSBSimHexa:
 
     def on_ground(self) -> bool:
         """True if any contact point touches the ground."""
-        return any(n.get_double_value() > 0.5 for n in self._wow_nodes)
+        for get in self._wow_getters:  # noqa: SIM110 - a loop, not any(): no generator
+            if get() > 0.5:
+                return True
+        return False
 
 
 def main() -> int:

@@ -401,8 +401,29 @@ class Cascade:
     def update_rates(
         self, dt_s: float, rates: Vec, rate_sp: Vec, thrust_norm: float, landed: bool
     ) -> list[float]:
-        """Rate loop + mixer: rotor thrusts [N] for a rate setpoint and collective [0, 1]."""
+        """Rate loop + mixer: rotor thrusts [N] for a rate setpoint and collective [0, 1].
+
+        The per-step path: when no rotor saturates (`HexaMixer.mix_unsaturated`) every axis
+        got what it asked for and no saturation is flagged; otherwise the full desaturation.
+        Bit-identical to `update_rates_reference` (tests/test_sim_perf_equivalence.py)."""
         tr, tp, ty = self.rate_torque(dt_s, rates, rate_sp, landed)
+        thrusts = self.mixer.mix_unsaturated(tr, tp, ty, thrust_norm)
+        if thrusts is None:
+            return self._saturated_mix(tr, tp, ty, thrust_norm)
+        sp_, sn = self._sat_pos, self._sat_neg
+        sp_[0] = sp_[1] = sp_[2] = sn[0] = sn[1] = sn[2] = False
+        return thrusts
+
+    def update_rates_reference(
+        self, dt_s: float, rates: Vec, rate_sp: Vec, thrust_norm: float, landed: bool
+    ) -> list[float]:
+        """`update_rates` written plainly (rate PID, then `HexaMixer.mix_axes`): the
+        reference the per-step path is tested against."""
+        tr, tp, ty = self.rate_torque(dt_s, rates, rate_sp, landed)
+        return self._saturated_mix(tr, tp, ty, thrust_norm)
+
+    def _saturated_mix(self, tr: float, tp: float, ty: float, thrust_norm: float
+                       ) -> list[float]:
         thrusts, (_, dr, dp, dy) = self.mixer.mix_axes(tr, tp, ty, thrust_norm)
         # PX4: an axis whose demand the allocator could not deliver is saturated in the
         # direction of the shortfall; no further integration that way

@@ -110,6 +110,11 @@ class HexaMixer:
         uniform = max(self._col_t) - min(self._col_t) < 1e-12
         self._uniform_c = self._col_t[0] if uniform else None
         self._rp_cols = list(zip(self._col_r, self._col_p, strict=True))
+        # six-rotor unrolled fast path (`mix_unsaturated`): the columns as flat tuples
+        self._fast6 = (uniform and self.n == 6)
+        self._r6 = tuple(self._col_r)
+        self._p6 = tuple(self._col_p)
+        self._y6 = tuple(self._col_y)
         self.airmode = int(airmode)  # PX4 MC_AIRMODE: 0 off, 1 roll/pitch, 2 roll/pitch/yaw
         self.disable_thrust_reduction = bool(disable_thrust_reduction)
 
@@ -168,6 +173,41 @@ class HexaMixer:
                      sum(a * b for a, b in zip(rp, u, strict=True)),
                      sum(a * b for a, b in zip(ry, u, strict=True)))
         return [a * m for a in u], delivered
+
+    def mix_unsaturated(
+        self, roll: float, pitch: float, yaw: float, thrust_norm: float
+    ) -> list[float] | None:
+        """Rotor thrusts [N] when no rotor saturates at any desaturation stage (then
+        delivered = demanded on every axis), else None: the common case of `mix_axes`,
+        unrolled for six rotors with the same arithmetic in the same order, so the result is
+        bit-identical to `mix_axes`'s (tests/test_sim_perf_equivalence.py). None also for
+        other rotor counts, a non-uniform collective column or non-finite inputs."""
+        if not self._fast6:
+            return None
+        tc = thrust_norm * self._uniform_c
+        r0, r1, r2, r3, r4, r5 = self._r6
+        p0, p1, p2, p3, p4, p5 = self._p6
+        a0 = tc + (roll * r0 + pitch * p0)
+        a1 = tc + (roll * r1 + pitch * p1)
+        a2 = tc + (roll * r2 + pitch * p2)
+        a3 = tc + (roll * r3 + pitch * p3)
+        a4 = tc + (roll * r4 + pitch * p4)
+        a5 = tc + (roll * r5 + pitch * p5)
+        if not (0.0 <= a0 <= 1.0 and 0.0 <= a1 <= 1.0 and 0.0 <= a2 <= 1.0
+                and 0.0 <= a3 <= 1.0 and 0.0 <= a4 <= 1.0 and 0.0 <= a5 <= 1.0):
+            return None
+        y0, y1, y2, y3, y4, y5 = self._y6
+        a0 += yaw * y0
+        a1 += yaw * y1
+        a2 += yaw * y2
+        a3 += yaw * y3
+        a4 += yaw * y4
+        a5 += yaw * y5
+        if not (0.0 <= a0 <= 1.0 and 0.0 <= a1 <= 1.0 and 0.0 <= a2 <= 1.0
+                and 0.0 <= a3 <= 1.0 and 0.0 <= a4 <= 1.0 and 0.0 <= a5 <= 1.0):
+            return None
+        m = self.max_thrust_n
+        return [a0 * m, a1 * m, a2 * m, a3 * m, a4 * m, a5 * m]
 
     def mix_physical(
         self, thrust_n: float, mx_nm: float, my_nm: float, mz_nm: float

@@ -49,6 +49,10 @@ Quat = tuple[float, float, float, float]
 def _vec(v) -> list[float]:
     if v is None:
         return [NAN, NAN, NAN]
+    if len(v) == 3:
+        a, b, c = v
+        return [NAN if a is None else float(a), NAN if b is None else float(b),
+                NAN if c is None else float(c)]
     return [NAN if c is None else float(c) for c in v]
 
 
@@ -197,18 +201,24 @@ class PositionControl:
 
     # -- validity -----------------------------------------------------------------------
     def input_valid(self) -> bool:
-        """PX4's rule: one setpoint kind per axis at least, xy in pairs, needed states finite."""
+        """PX4's rule: one setpoint kind per axis at least, xy in pairs, needed states finite.
+
+        (Written out per axis: this runs at the outer-loop rate.)"""
         sp, st = self.input, self.states
-        kinds = [tuple(is_finite(v[i]) for v in (sp.position, sp.velocity, sp.acceleration))
-                 for i in range(3)]
-        if not all(any(k) for k in kinds) or kinds[0] != kinds[1]:
+        isf = is_finite
+        pos, vel, acc = sp.position, sp.velocity, sp.acceleration
+        p0, p1, p2 = isf(pos[0]), isf(pos[1]), isf(pos[2])
+        v0, v1, v2 = isf(vel[0]), isf(vel[1]), isf(vel[2])
+        a0, a1, a2 = isf(acc[0]), isf(acc[1]), isf(acc[2])
+        if not ((p0 or v0 or a0) and (p1 or v1 or a1) and (p2 or v2 or a2)):
             return False
-        for i in range(3):
-            has_pos, has_vel, _ = kinds[i]
-            if has_pos and not math.isfinite(st.position[i]):
+        if p0 != p1 or v0 != v1 or a0 != a1:
+            return False
+        spos, svel, sacc = st.position, st.velocity, st.acceleration
+        for has_pos, has_vel, i in ((p0, v0, 0), (p1, v1, 1), (p2, v2, 2)):
+            if has_pos and not isf(spos[i]):
                 return False
-            if (has_pos or has_vel) and not (math.isfinite(st.velocity[i])
-                                            and math.isfinite(st.acceleration[i])):
+            if (has_pos or has_vel) and not (isf(svel[i]) and isf(sacc[i])):
                 return False
         return True
 
@@ -228,30 +238,51 @@ class PositionControl:
 
     def _position_control(self) -> None:
         sp, st = self.input, self.states
-        corr = [self.pos_p[i] * (sp.position[i] - st.position[i])
-                if is_finite(sp.position[i]) else NAN for i in range(3)]
-        vel = [add_if_not_nan(sp.velocity[i], corr[i]) for i in range(3)]
-        c0 = corr[0] if is_finite(corr[0]) else 0.0
-        c1 = corr[1] if is_finite(corr[1]) else 0.0
-        if is_finite(vel[0]) and is_finite(vel[1]):
-            vel[0], vel[1] = constrain_xy((c0, c1), (vel[0] - c0, vel[1] - c1),
-                                          self.vel_max_xy)
-        if is_finite(vel[2]):
-            vel[2] = min(max(vel[2], -self.vel_max_up), self.vel_max_down)
-        self.vel_sp = vel
+        isf = is_finite
+        kp = self.pos_p
+        psp, pst, vff = sp.position, st.position, sp.velocity
+        # position P correction (NaN where no position is set), added NaN-aware to the
+        # velocity feed-forward (add_if_not_nan written out per axis)
+        c0 = kp[0] * (psp[0] - pst[0]) if isf(psp[0]) else NAN
+        c1 = kp[1] * (psp[1] - pst[1]) if isf(psp[1]) else NAN
+        c2 = kp[2] * (psp[2] - pst[2]) if isf(psp[2]) else NAN
+        f0, f1, f2 = vff[0], vff[1], vff[2]
+        v0 = (c0 if not isf(f0) else f0 + c0) if isf(c0) else f0
+        v1 = (c1 if not isf(f1) else f1 + c1) if isf(c1) else f1
+        v2 = (c2 if not isf(f2) else f2 + c2) if isf(c2) else f2
+        if not isf(c0):
+            c0 = 0.0
+        if not isf(c1):
+            c1 = 0.0
+        if isf(v0) and isf(v1):
+            v0, v1 = constrain_xy((c0, c1), (v0 - c0, v1 - c1), self.vel_max_xy)
+        if isf(v2):
+            v2 = min(max(v2, -self.vel_max_up), self.vel_max_down)
+        self.vel_sp = [v0, v1, v2]
 
     def _velocity_control(self, dt_s: float) -> bool:
         sp, st = self.input, self.states
+        isf = is_finite
         vel_sp = self.vel_sp
-        err = [vel_sp[i] - st.velocity[i] if is_finite(vel_sp[i]) else 0.0 for i in range(3)]
-        acc = list(sp.acceleration)
-        for i in range(3):
-            if is_finite(vel_sp[i]):
-                pid = (self.vel_p[i] * err[i] + self.vel_int[i]
-                       - self.vel_d[i] * st.acceleration[i])
-                acc[i] = add_if_not_nan(acc[i], pid)
-        ax, ay, az = acc
-        self.acc_sp = acc
+        s0, s1, s2 = vel_sp
+        h0, h1, h2 = isf(s0), isf(s1), isf(s2)
+        vel, vacc = st.velocity, st.acceleration
+        e0 = s0 - vel[0] if h0 else 0.0
+        e1 = s1 - vel[1] if h1 else 0.0
+        e2 = s2 - vel[2] if h2 else 0.0
+        ax, ay, az = sp.acceleration
+        kp, kd, vi = self.vel_p, self.vel_d, self.vel_int
+        # velocity PID added NaN-aware to the acceleration feed-forward
+        if h0:
+            pid = kp[0] * e0 + vi[0] - kd[0] * vacc[0]
+            ax = (pid if not isf(ax) else ax + pid) if isf(pid) else ax
+        if h1:
+            pid = kp[1] * e1 + vi[1] - kd[1] * vacc[1]
+            ay = (pid if not isf(ay) else ay + pid) if isf(pid) else ay
+        if h2:
+            pid = kp[2] * e2 + vi[2] - kd[2] * vacc[2]
+            az = (pid if not isf(az) else az + pid) if isf(pid) else az
+        self.acc_sp = [ax, ay, az]
         hover = self.hover_thrust
         # acceleration -> thrust, horizontal and vertical decoupled
         n = math.sqrt(ax * ax + ay * ay + GRAVITY_M_S2 * GRAVITY_M_S2)
@@ -262,8 +293,8 @@ class PositionControl:
         tx, ty, tz = bz[0] * collective, bz[1] * collective, bz[2] * collective
 
         # vertical anti-windup at the thrust limits
-        if (tz >= -self.thr_min and err[2] >= 0.0) or (tz <= -self.thr_max and err[2] <= 0.0):
-            err[2] = 0.0
+        if (tz >= -self.thr_min and e2 >= 0.0) or (tz <= -self.thr_max and e2 <= 0.0):
+            e2 = 0.0
         # vertical priority keeping a horizontal margin
         txy = math.hypot(tx, ty)
         thr_max2 = self.thr_max * self.thr_max
@@ -276,16 +307,21 @@ class PositionControl:
         scale = GRAVITY_M_S2 / hover
         px, py = tx * scale, ty * scale
         if ax * ax + ay * ay > px * px + py * py:
-            arw = 2.0 / self.vel_p[0] if self.vel_p[0] > 0.0 else 0.0
-            err[0] -= arw * (ax - px)
-            err[1] -= arw * (ay - py)
-        vi = self.vel_int
-        for i in range(3):
-            if is_finite(vel_sp[i]):
-                vi[i] += self.vel_i[i] * err[i] * dt_s
+            arw = 2.0 / kp[0] if kp[0] > 0.0 else 0.0
+            e0 -= arw * (ax - px)
+            e1 -= arw * (ay - py)
+        ki = self.vel_i
+        if h0:
+            vi[0] += ki[0] * e0 * dt_s
+        if h1:
+            vi[1] += ki[1] * e1 * dt_s
+        if h2:
+            vi[2] += ki[2] * e2 * dt_s
         vi[2] = min(max(vi[2], -GRAVITY_M_S2), GRAVITY_M_S2)
         self.thr_sp = (tx, ty, tz)
-        return all(math.isfinite(v) for v in (ax, ay, az, tx, ty, tz))
+        isfin = math.isfinite
+        return (isfin(ax) and isfin(ay) and isfin(az) and isfin(tx) and isfin(ty)
+                and isfin(tz))
 
     # -- outputs --------------------------------------------------------------------------
     def local_position_setpoint(self) -> LocalPositionSetpoint:
