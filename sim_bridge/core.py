@@ -63,6 +63,10 @@ _MODE_IDLE = 0  # armed, rotors at zero thrust (on the ground)
 _MODE_ATT = 1  # attitude setpoint (from position/velocity control or given)
 _MODE_RATE = 2  # body-rate setpoint given
 _MODE_DIRECT = 3  # thrust + moment straight into the mixer
+# setpoint kinds the outer loop flies, and those the inner loops take at once (tuples, not
+# X | Y unions: the union would be built again at every outer tick)
+_OUTER_SETPOINTS = (VelocitySetpoint, PositionSetpoint)
+_INNER_SETPOINTS = (AttitudeSetpoint, RateSetpoint, ThrustMomentSetpoint)
 
 
 def _unit_quat_from_euler(roll: float, pitch: float, yaw: float
@@ -323,7 +327,7 @@ class SimCore:
         if sp is None:
             self._hold_pos = None
         elif (self._armed and self._task is None
-              and isinstance(sp, AttitudeSetpoint | RateSetpoint | ThrustMomentSetpoint)):
+              and isinstance(sp, _INNER_SETPOINTS)):
             self._apply_inner(sp, attitude_now=True)
 
     @property
@@ -411,7 +415,7 @@ class SimCore:
         if self.world.sensor_faults:
             self._sensors = self.world.sensors_healthy(t)
 
-        w = self._wind.update(t, dt)
+        w = self._wind.update(t, dt) if self._wind.models else (0.0, 0.0, 0.0)  # calm: skip
         if w != self._wind_value:
             self._wind_value = w
             fdm.set_wind_ned(*w)
@@ -542,7 +546,7 @@ class SimCore:
                 self._hold_pos = self._est_pos
             sp = PositionSetpoint(self._hold_pos, None, None, self._yaw_sp)
 
-        if isinstance(sp, VelocitySetpoint | PositionSetpoint):
+        if isinstance(sp, _OUTER_SETPOINTS):
             self._inner_sp = None
             self._update_yaw(sp, dt)
             if isinstance(sp, VelocitySetpoint):

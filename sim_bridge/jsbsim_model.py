@@ -393,6 +393,12 @@ class JSBSimHexa:
         self._get_theta = self._n_theta.get_double_value
         self._get_psi = self._n_psi.get_double_value
         self._wow_getters = [n.get_double_value for n in self._wow_nodes]
+        self._get_lat = self._n_lat.get_double_value
+        self._get_lon = self._n_lon.get_double_value
+        self._get_alt = self._n_alt.get_double_value
+        self._get_vn = self._n_vn.get_double_value
+        self._get_ve = self._n_ve.get_double_value
+        self._get_vd = self._n_vd.get_double_value
 
     # -- stepping
     @property
@@ -454,15 +460,14 @@ class JSBSimHexa:
     def position_ned_m(self) -> tuple[float, float, float]:
         """CG position in local NED about the start point [m]."""
         return (
-            (self._n_lat.get_double_value() - self._lat0_rad) * self._r_north_m,
-            (self._n_lon.get_double_value() - self._lon0_rad) * self._r_east_m,
-            self._alt0_m - self._n_alt.get_double_value(),
+            (self._get_lat() - self._lat0_rad) * self._r_north_m,
+            (self._get_lon() - self._lon0_rad) * self._r_east_m,
+            self._alt0_m - self._get_alt(),
         )
 
     def velocity_ned_m_s(self) -> tuple[float, float, float]:
         """CG velocity relative to the ground in local NED [m/s]."""
-        return (self._n_vn.get_double_value() * FT_TO_M, self._n_ve.get_double_value() * FT_TO_M,
-                self._n_vd.get_double_value() * FT_TO_M)
+        return (self._get_vn() * FT_TO_M, self._get_ve() * FT_TO_M, self._get_vd() * FT_TO_M)
 
     def contacts_wow(self) -> list[bool]:
         """Weight-on-wheels of every contact point (4 gear feet, then the crash hubs)."""

@@ -57,6 +57,7 @@ class _Rows:
 
 
 _NAN3 = (math.nan, math.nan, math.nan)
+_VEL_SETPOINTS = (VelocitySetpoint, PositionSetpoint)
 
 
 class Simulation:
@@ -128,7 +129,7 @@ class Simulation:
         rows.ev.append(ev)
         sp = core.setpoint if core.task is None else None
         vel_sp = None
-        if isinstance(sp, VelocitySetpoint | PositionSetpoint):
+        if isinstance(sp, _VEL_SETPOINTS):
             vel_sp = sp.vel_ned_m_s
         rows.sv.append(tuple(vel_sp) if vel_sp is not None else _NAN3)
         rows.th.append(th)

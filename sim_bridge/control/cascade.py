@@ -346,29 +346,37 @@ class Cascade:
 
     # -- rates ------------------------------------------------------------------------------
     def rate_torque(self, dt_s: float, rates: Vec, rate_sp: Vec, landed: bool) -> Vec:
-        """Body-rate PID -> normalised torque (roll, pitch, yaw) in PX4 units."""
+        """Body-rate PID -> normalised torque (roll, pitch, yaw) in PX4 units.
+
+        (Every physics step: written with locals, axis by axis.)"""
         g = self.gains
         acc = self._ang_acc
         prev = self._rate_prev
         p0, p1, p2 = rates
         if prev is not None and dt_s > 0.0:
             a = self._dgyro_alpha if self._dgyro_dt == dt_s else self._set_dgyro_alpha(dt_s)
-            acc[0] += a * ((p0 - prev[0]) / dt_s - acc[0])
-            acc[1] += a * ((p1 - prev[1]) / dt_s - acc[1])
-            acc[2] += a * ((p2 - prev[2]) / dt_s - acc[2])
+            q0, q1, q2 = prev
+            d0, d1, d2 = acc
+            acc[0] = d0 = d0 + a * ((p0 - q0) / dt_s - d0)
+            acc[1] = d1 = d1 + a * ((p1 - q1) / dt_s - d1)
+            acc[2] = d2 = d2 + a * ((p2 - q2) / dt_s - d2)
+        else:
+            d0, d1, d2 = acc
         self._rate_prev = rates
         ri = self.rate_int
-        kp, kd = g.rate_p, g.rate_d
-        e0 = rate_sp[0] - p0
-        e1 = rate_sp[1] - p1
-        e2 = rate_sp[2] - p2
-        out = (kp[0] * e0 + ri[0] - kd[0] * acc[0],
-               kp[1] * e1 + ri[1] - kd[1] * acc[1],
-               kp[2] * e2 + ri[2] - kd[2] * acc[2])
-        ff = g.rate_ff
-        if ff[0] != 0.0 or ff[1] != 0.0 or ff[2] != 0.0:
-            out = (out[0] + ff[0] * rate_sp[0], out[1] + ff[1] * rate_sp[1],
-                   out[2] + ff[2] * rate_sp[2])
+        i0, i1, i2 = ri
+        kp0, kp1, kp2 = g.rate_p
+        kd0, kd1, kd2 = g.rate_d
+        s0, s1, s2 = rate_sp
+        e0 = s0 - p0
+        e1 = s1 - p1
+        e2 = s2 - p2
+        out = (kp0 * e0 + i0 - kd0 * d0,
+               kp1 * e1 + i1 - kd1 * d1,
+               kp2 * e2 + i2 - kd2 * d2)
+        f0, f1, f2 = g.rate_ff
+        if f0 != 0.0 or f1 != 0.0 or f2 != 0.0:
+            out = (out[0] + f0 * s0, out[1] + f1 * s1, out[2] + f2 * s2)
         if not landed:
             ki, lim = g.rate_i, g.rate_int_lim
             sp_, sn = self._sat_pos, self._sat_neg
@@ -376,19 +384,19 @@ class Cascade:
             if not ((sp_[0] and e0 > 0.0) or (sn[0] and e0 < 0.0)):
                 f = 1.0 - (e0 * c) * (e0 * c)
                 if f > 0.0:
-                    v = ri[0] + f * ki[0] * e0 * dt_s
+                    v = i0 + f * ki[0] * e0 * dt_s
                     m = lim[0]
                     ri[0] = -m if v < -m else (m if v > m else v)
             if not ((sp_[1] and e1 > 0.0) or (sn[1] and e1 < 0.0)):
                 f = 1.0 - (e1 * c) * (e1 * c)
                 if f > 0.0:
-                    v = ri[1] + f * ki[1] * e1 * dt_s
+                    v = i1 + f * ki[1] * e1 * dt_s
                     m = lim[1]
                     ri[1] = -m if v < -m else (m if v > m else v)
             if not ((sp_[2] and e2 > 0.0) or (sn[2] and e2 < 0.0)):
                 f = 1.0 - (e2 * c) * (e2 * c)
                 if f > 0.0:
-                    v = ri[2] + f * ki[2] * e2 * dt_s
+                    v = i2 + f * ki[2] * e2 * dt_s
                     m = lim[2]
                     ri[2] = -m if v < -m else (m if v > m else v)
         return out

@@ -1,0 +1,156 @@
+"""The simulator's per-step fast paths give the same bits as the plain reference code.
+
+Issue 17 sped up the closed loop without changing a flight result: the six-rotor unsaturated
+mix (`HexaMixer.mix_unsaturated`) and the fused rate loop (`Cascade.update_rates`) do the
+same floating-point operations in the same order as `HexaMixer.mix_axes` and
+`Cascade.update_rates_reference`, so they are compared for exact equality on random inputs
+(saturating ones included, where the fast path must hand over to the desaturation). A short
+closed-loop flight (takeoff, velocity, a saturating rate and thrust + moment burst, a position
+setpoint, in turbulence with estimate noise) is pinned to the numbers the code before the
+speed-up produced; the tolerance 1e-9 is float noise between machines (libm, not the code).
+"""
+
+from __future__ import annotations
+
+import math
+import random
+
+import pytest
+
+from airframe.params import load_vehicle_params
+from airframe.spec import load_vehicle_spec
+from contract.frames import quat_from_euler, quat_normalize
+from contract.setpoints import (
+    PositionSetpoint,
+    RateSetpoint,
+    ThrustMomentSetpoint,
+    VelocitySetpoint,
+)
+from sim_bridge.control.cascade import Cascade
+from sim_bridge.control.flight_tasks import Takeoff
+from sim_bridge.control.mixer import HexaMixer
+from sim_bridge.core import SimCore, _unit_quat_from_euler
+from sim_bridge.world import DrydenTurbulence, EstimationModel, World
+
+VEHICLES = ("custom_hexa", "typhoon_h480")
+
+
+def _cascade(vehicle: str) -> Cascade:
+    spec = load_vehicle_spec(vehicle)
+    return Cascade(HexaMixer.from_spec(spec), load_vehicle_params(vehicle),
+                   spec.hover_thrust_norm)
+
+
+@pytest.mark.parametrize("vehicle", VEHICLES)
+def test_unsaturated_mix_is_the_reference_mix_bit_for_bit(vehicle):
+    mixer = HexaMixer.from_spec(load_vehicle_spec(vehicle))
+    rng = random.Random(17)
+    fast = 0
+    for i in range(2000):
+        # small torques mostly (the common, unsaturated case), large ones a quarter of the time
+        span = 0.05 if i % 4 else 1.5
+        args = (rng.uniform(-span, span), rng.uniform(-span, span), rng.uniform(-span, span),
+                rng.uniform(0.0, 1.0))
+        ref_thrusts, ref_delivered = mixer.mix_axes(*args)
+        got = mixer.mix_unsaturated(*args)
+        if got is None:
+            # handed over only when the plain allocation leaves [0, 1] (before or after yaw)
+            roll, pitch, yaw, thrust = args
+            u_rp = [thrust * c + (roll * r + pitch * p) for c, r, p in
+                    zip(mixer._col_t, mixer._col_r, mixer._col_p, strict=True)]
+            u = [a + yaw * y for a, y in zip(u_rp, mixer._col_y, strict=True)]
+            assert min(u_rp + u) < 1e-12 or max(u_rp + u) > 1.0 - 1e-12
+            continue
+        fast += 1
+        assert got == ref_thrusts
+        assert ref_delivered == (args[3], args[0], args[1], args[2])
+    assert 1000 < fast < 1800  # both paths exercised
+
+
+@pytest.mark.parametrize("vehicle", VEHICLES)
+def test_fused_rate_loop_is_the_reference_bit_for_bit(vehicle):
+    fast, ref = _cascade(vehicle), _cascade(vehicle)
+    rng = random.Random(3)
+    dt = 1.0 / 400.0
+    rates = (0.0, 0.0, 0.0)
+    saturated = 0
+    for i in range(1200):
+        # body rates a mean-reverting random walk; every third block of 100 steps large
+        # setpoints drive the mixer to saturation, and the integrators with it
+        rates = tuple(0.98 * r + rng.gauss(0.0, 0.002) for r in rates)
+        big = 3.0 if (i // 100) % 3 == 2 else 0.1
+        sp = tuple(rng.uniform(-big, big) for _ in range(3))
+        thrust = rng.uniform(0.3, 0.7)
+        landed = rng.random() < 0.05
+        a = fast.update_rates(dt, rates, sp, thrust, landed)
+        b = ref.update_rates_reference(dt, rates, sp, thrust, landed)
+        assert a == b
+        assert fast.rate_int == ref.rate_int
+        assert fast._sat_pos == ref._sat_pos and fast._sat_neg == ref._sat_neg
+        assert fast._ang_acc == ref._ang_acc
+        saturated += any(ref._sat_pos) or any(ref._sat_neg)
+    assert 100 < saturated < 1000  # both paths exercised
+
+
+def test_unit_quaternion_from_euler_is_the_two_step_conversion():
+    rng = random.Random(5)
+    for _ in range(2000):
+        e = (rng.uniform(-math.pi, math.pi), rng.uniform(-1.5, 1.5),
+             rng.uniform(-math.pi, math.pi))
+        assert _unit_quat_from_euler(*e) == quat_normalize(quat_from_euler(*e))
+
+
+# Measured on the code before the issue-17 speed-up (commit aea4463), `_pinned_flight()`.
+PINNED = {
+    "t_s": 6.05,
+    "pos_ned_m": [3.353852822434686, -3.907805247745074, -2.072921226248145],
+    "vel_ned_m_s": [1.3021963355076618, -2.0991096881103304, -0.24533658227558763],
+    "q_wxyz": [0.9181079954324352, 0.32652159191385666, 0.10375483120506088,
+               0.19923928763847207],
+    "omega_frd_rad_s": [0.3693805051529825, -0.0002656037264876145, -0.2746199261737544],
+    "rotor_thrusts_n": [2.586020624918602, 2.961034068983096, 2.550750586472146,
+                        2.998357870591232, 2.9811923591398726, 2.565527344957401],
+    "estimate_pos_ned_m": [3.345079201120356, -3.9119761351264954, -2.0905660438552256],
+    "rate_int": [-0.004552660367046309, 0.004698240425628641, -0.004307156040028147],
+    "vel_int": [-0.18767439427862673, 0.6752817308599558, 0.22883437012298927],
+    "hover_thrust_estimate": 0.21404545847187859,
+}
+PINNED_TOL = 1e-9
+
+
+def _pinned_flight() -> SimCore:
+    world = World(wind=(DrydenTurbulence((1.0, 1.0, 0.5), (20.0, 20.0, 10.0)),),
+                  estimation=EstimationModel(pos_noise_m=0.02, vel_noise_m_s=0.01))
+    core = SimCore("custom_hexa", world=world, seed=7)
+    core.arm()
+    core.set_task(Takeoff(alt_m=1.5))
+    core.step(1600)
+    core.set_task(None)
+    core.set_setpoint(VelocitySetpoint((2.0, -1.0, -0.5), yaw_rate_rad_s=0.4))
+    core.step(400)
+    core.set_setpoint(RateSetpoint((-6.0, 5.0, -4.0), 0.25))  # saturates the mixer
+    core.step(12)
+    core.set_setpoint(ThrustMomentSetpoint(30.0, (-2.0, 1.5, 1.0)))
+    core.step(8)
+    core.set_setpoint(PositionSetpoint((1.0, 0.5, -2.0)))
+    core.step(400)
+    return core
+
+
+def test_short_closed_loop_flight_matches_the_numbers_before_the_speed_up():
+    core = _pinned_flight()
+    truth = core.truth
+    got = {
+        "t_s": core.t_s,
+        "pos_ned_m": truth.pos_ned_m.tolist(),
+        "vel_ned_m_s": truth.vel_ned_m_s.tolist(),
+        "q_wxyz": truth.q_wxyz.tolist(),
+        "omega_frd_rad_s": truth.omega_frd_rad_s.tolist(),
+        "rotor_thrusts_n": core.rotor_thrusts_n.tolist(),
+        "estimate_pos_ned_m": core.estimate.pos_ned_m.tolist(),
+        "rate_int": list(core.cascade.rate_int),
+        "vel_int": list(core.cascade.vel_int),
+        "hover_thrust_estimate": core.cascade.hover_thrust_estimate,
+    }
+    for key, want in PINNED.items():
+        assert got[key] == pytest.approx(want, abs=PINNED_TOL, rel=0.0), key
