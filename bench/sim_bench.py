@@ -7,8 +7,10 @@ attitude, 100 Hz position/velocity loop, 50 Hz guidance (the gcs.mission Sequenc
 the thesis circle at 1 m/s from the estimate), recording on; one process, one core.
 Baseline, measured in the same run on the same aircraft model: a bare FGFDMExec.run() loop
 at 400 Hz with no property access. Figures are medians over `repeats` runs, interleaved;
-the ratio closed/bare shows what our Python costs. Target: closed loop >= 50x real time,
-aim 100x.
+the ratio closed/bare shows what our Python costs. Target (issue 17), on CPU time: closed
+loop >= 100x real time (aim 150x) and closed/bare >= 0.33; `meets_target` judges both.
+On a shared machine the CPU figures still move with the load (caches, SMT siblings): compare
+builds in one run, interleaved, as docs/benchmarks.md does.
 """
 
 from __future__ import annotations
@@ -24,8 +26,9 @@ from typing import Any
 from gcs.cli.output import emit_json
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
-TARGET_RTF = 50.0
-AIM_RTF = 100.0
+TARGET_RTF = 100.0  # closed loop, CPU time
+AIM_RTF = 150.0
+TARGET_RATIO = 0.33  # closed over bare JSBSim, CPU time
 
 
 def _closed_loop_rtf(duration_s: float) -> tuple[float, float]:
@@ -96,11 +99,14 @@ def run(duration_s: float = 20.0, repeats: int = 3, **_: Any) -> dict[str, Any]:
         "bare_jsbsim_steps_per_s": round(b * 400.0),
         "target_rtf": TARGET_RTF,
         "aim_rtf": AIM_RTF,
-        "meets_target": c >= TARGET_RTF,
+        "target_ratio": TARGET_RATIO,
+        "meets_target": c_cpu >= TARGET_RTF and c_cpu / b_cpu >= TARGET_RATIO,
         "duration_s": duration_s,
         "repeats": repeats,
         "closed_loop_rtf_runs": [round(x[0], 1) for x in closed],
         "bare_jsbsim_rtf_runs": [round(x[0], 1) for x in bare],
+        "closed_loop_cpu_rtf_runs": [round(x[1], 1) for x in closed],
+        "bare_jsbsim_cpu_rtf_runs": [round(x[1], 1) for x in bare],
     }
 
 

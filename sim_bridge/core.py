@@ -369,6 +369,7 @@ class SimCore:
         """Advance n physics steps."""
         fdm_step = self._fdm.step
         rates_frd = self._fdm.rates_frd
+        euler_rad = self._fdm.euler_rad
         casc = self.cascade
         update_rates = casc.update_rates
         dt = self.dt_s
@@ -380,7 +381,10 @@ class SimCore:
             mode = self._mode
             if mode == _MODE_ATT:
                 if k % ad == 0:
-                    self._rate_sp = casc.update_attitude(self._attitude_q(), self._q_sp,
+                    if self._q_cache_k != k:  # (_attitude_q, inlined)
+                        self._q_cache = _unit_quat_from_euler(*euler_rad())
+                        self._q_cache_k = k
+                    self._rate_sp = casc.update_attitude(self._q_cache, self._q_sp,
                                                          self._yaw_rate_ff)
                 thrusts = update_rates(dt, rates_frd(), self._rate_sp, self._thrust_norm_sp,
                                        self._landed)
@@ -531,11 +535,11 @@ class SimCore:
             self._inner_sp = None
             self._thrust_norm_sp = 0.0
             return
-        yaw_now = self._fdm.euler_rad()[2]
         sp: Setpoint | None
         if self._task is not None:
             sp = self._task.update(TaskContext(
-                t, self._est_pos, self._est_vel, yaw_now, self._landed, self.params,
+                t, self._est_pos, self._est_vel, self._fdm.euler_rad()[2], self._landed,
+                self.params,
                 (float(self.home_ned_m[0]), float(self.home_ned_m[1]),
                  float(self.home_ned_m[2])),
             ))
@@ -557,8 +561,7 @@ class SimCore:
                 dt, self._est_pos, self._est_vel, pos_sp, vel_ff, acc_ff, self._yaw_sp,
                 self._landed,
             )
-            climb = -self.cascade.vel_sp[2] > self._p_lnd_z_vel
-            if self._landed and not climb:
+            if self._landed and not -self.cascade.pc.vel_sp[2] > self._p_lnd_z_vel:  # no climb
                 self._mode = _MODE_IDLE
                 self._thrust_norm_sp = 0.0
                 self.cascade.rate_int = [0.0, 0.0, 0.0]

@@ -48,6 +48,7 @@ from sim_bridge.control.position_control import (
 
 GRAVITY_M_S2 = 9.80665
 _I_FACTOR_RATE_RAD_S = math.radians(400.0)  # PX4: integrator gain fades out for large errors
+_I_FACTOR_INV = 1.0 / _I_FACTOR_RATE_RAD_S
 _SAT_EPS = 1e-9  # unallocated torque below this is rounding, not saturation
 HOVER_ESTIMATE_TAU_S = 2.0  # convergence time of the hover-thrust estimator (PX4's converges
 # in a few seconds)
@@ -380,21 +381,24 @@ class Cascade:
         if not landed:
             ki, lim = g.rate_i, g.rate_int_lim
             sp_, sn = self._sat_pos, self._sat_neg
-            c = 1.0 / _I_FACTOR_RATE_RAD_S
+            c = _I_FACTOR_INV
             if not ((sp_[0] and e0 > 0.0) or (sn[0] and e0 < 0.0)):
-                f = 1.0 - (e0 * c) * (e0 * c)
+                x = e0 * c
+                f = 1.0 - x * x
                 if f > 0.0:
                     v = i0 + f * ki[0] * e0 * dt_s
                     m = lim[0]
                     ri[0] = -m if v < -m else (m if v > m else v)
             if not ((sp_[1] and e1 > 0.0) or (sn[1] and e1 < 0.0)):
-                f = 1.0 - (e1 * c) * (e1 * c)
+                x = e1 * c
+                f = 1.0 - x * x
                 if f > 0.0:
                     v = i1 + f * ki[1] * e1 * dt_s
                     m = lim[1]
                     ri[1] = -m if v < -m else (m if v > m else v)
             if not ((sp_[2] and e2 > 0.0) or (sn[2] and e2 < 0.0)):
-                f = 1.0 - (e2 * c) * (e2 * c)
+                x = e2 * c
+                f = 1.0 - x * x
                 if f > 0.0:
                     v = i2 + f * ki[2] * e2 * dt_s
                     m = lim[2]
