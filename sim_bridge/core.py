@@ -48,7 +48,7 @@ from sim_bridge.battery import Battery
 from sim_bridge.control.cascade import Cascade, param_value
 from sim_bridge.control.flight_tasks import FlightTask, TaskContext
 from sim_bridge.control.mixer import HexaMixer
-from sim_bridge.jsbsim_model import JSBSimHexa
+from sim_bridge.jsbsim_model import JSBSimHexa, unit_quat_from_euler
 from sim_bridge.world import World
 
 log = logging.getLogger(__name__)
@@ -67,24 +67,6 @@ _MODE_DIRECT = 3  # thrust + moment straight into the mixer
 # X | Y unions: the union would be built again at every outer tick)
 _OUTER_SETPOINTS = (VelocitySetpoint, PositionSetpoint)
 _INNER_SETPOINTS = (AttitudeSetpoint, RateSetpoint, ThrustMomentSetpoint)
-
-
-def _unit_quat_from_euler(roll: float, pitch: float, yaw: float
-                          ) -> tuple[float, float, float, float]:
-    """quat_normalize(quat_from_euler(roll, pitch, yaw)) in one call (the same arithmetic,
-    so the same bits): the attitude loop's per-step conversion of JSBSim's Euler angles."""
-    cos, sin = math.cos, math.sin
-    cr, sr = cos(0.5 * roll), sin(0.5 * roll)
-    cp, sp = cos(0.5 * pitch), sin(0.5 * pitch)
-    cy, sy = cos(0.5 * yaw), sin(0.5 * yaw)
-    w = cr * cp * cy + sr * sp * sy
-    x = sr * cp * cy - cr * sp * sy
-    y = cr * sp * cy + sr * cp * sy
-    z = cr * cp * sy - sr * sp * cy
-    n = math.sqrt(w * w + x * x + y * y + z * z)
-    if n < 1e-12:
-        return (1.0, 0.0, 0.0, 0.0)
-    return (w / n, x / n, y / n, z / n)
 
 
 @dataclass(frozen=True, slots=True)
@@ -191,7 +173,7 @@ class SimCore:
     def _attitude_q(self) -> tuple[float, float, float, float]:
         """Attitude quaternion now (computed once per physics step)."""
         if self._q_cache_k != self._k:
-            self._q_cache = _unit_quat_from_euler(*self._fdm.euler_rad())
+            self._q_cache = unit_quat_from_euler(*self._fdm.euler_rad())
             self._q_cache_k = self._k
         return self._q_cache
 
@@ -382,7 +364,7 @@ class SimCore:
             if mode == _MODE_ATT:
                 if k % ad == 0:
                     if self._q_cache_k != k:  # (_attitude_q, inlined)
-                        self._q_cache = _unit_quat_from_euler(*euler_rad())
+                        self._q_cache = unit_quat_from_euler(*euler_rad())
                         self._q_cache_k = k
                     self._rate_sp = casc.update_attitude(self._q_cache, self._q_sp,
                                                          self._yaw_rate_ff)

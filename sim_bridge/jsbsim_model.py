@@ -62,6 +62,25 @@ _WGS84_A_M = 6378137.0
 _WGS84_E2 = 6.69437999014e-3
 
 
+def unit_quat_from_euler(roll: float, pitch: float, yaw: float
+                         ) -> tuple[float, float, float, float]:
+    """Unit quaternion (w, x, y, z), body FRD -> NED, of ZYX Euler angles [rad]:
+    contract.frames' quat_normalize(quat_from_euler(...)) in one call with the same
+    arithmetic (the same bits), for the attitude loop's conversion of `euler_rad()`."""
+    cos, sin = math.cos, math.sin
+    cr, sr = cos(0.5 * roll), sin(0.5 * roll)
+    cp, sp = cos(0.5 * pitch), sin(0.5 * pitch)
+    cy, sy = cos(0.5 * yaw), sin(0.5 * yaw)
+    w = cr * cp * cy + sr * sp * sy
+    x = sr * cp * cy - cr * sp * sy
+    y = cr * sp * cy + sr * cp * sy
+    z = cr * cp * sy - sr * sp * cy
+    n = math.sqrt(w * w + x * x + y * y + z * z)
+    if n < 1e-12:
+        return (1.0, 0.0, 0.0, 0.0)
+    return (w / n, x / n, y / n, z / n)
+
+
 class ModelMismatchError(RuntimeError):
     """The committed JSBSim XML differs from what the vehicle spec renders."""
 

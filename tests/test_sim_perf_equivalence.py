@@ -29,7 +29,8 @@ from contract.setpoints import (
 from sim_bridge.control.cascade import Cascade
 from sim_bridge.control.flight_tasks import Takeoff
 from sim_bridge.control.mixer import HexaMixer
-from sim_bridge.core import SimCore, _unit_quat_from_euler
+from sim_bridge.core import SimCore
+from sim_bridge.jsbsim_model import unit_quat_from_euler
 from sim_bridge.world import DrydenTurbulence, EstimationModel, World
 
 VEHICLES = ("custom_hexa", "typhoon_h480")
@@ -97,7 +98,7 @@ def test_unit_quaternion_from_euler_is_the_two_step_conversion():
     for _ in range(2000):
         e = (rng.uniform(-math.pi, math.pi), rng.uniform(-1.5, 1.5),
              rng.uniform(-math.pi, math.pi))
-        assert _unit_quat_from_euler(*e) == quat_normalize(quat_from_euler(*e))
+        assert unit_quat_from_euler(*e) == quat_normalize(quat_from_euler(*e))
 
 
 # Measured on the code before the issue-17 speed-up (commit aea4463), `_pinned_flight()`.
