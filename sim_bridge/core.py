@@ -34,7 +34,7 @@ import numpy as np
 
 from airframe.params import ParamSet, load_vehicle_params
 from airframe.spec import VehicleSpec, load_vehicle_spec
-from contract.frames import quat_from_euler, quat_normalize, wrap_pi
+from contract.frames import quat_normalize, wrap_pi
 from contract.setpoints import (
     AttitudeSetpoint,
     PositionSetpoint,
@@ -48,7 +48,7 @@ from sim_bridge.battery import Battery
 from sim_bridge.control.cascade import Cascade, param_value
 from sim_bridge.control.flight_tasks import FlightTask, TaskContext
 from sim_bridge.control.mixer import HexaMixer
-from sim_bridge.jsbsim_model import JSBSimHexa
+from sim_bridge.jsbsim_model import JSBSimHexa, unit_quat_from_euler
 from sim_bridge.world import World
 
 log = logging.getLogger(__name__)
@@ -63,6 +63,10 @@ _MODE_IDLE = 0  # armed, rotors at zero thrust (on the ground)
 _MODE_ATT = 1  # attitude setpoint (from position/velocity control or given)
 _MODE_RATE = 2  # body-rate setpoint given
 _MODE_DIRECT = 3  # thrust + moment straight into the mixer
+# setpoint kinds the outer loop flies, and those the inner loops take at once (tuples, not
+# X | Y unions: the union would be built again at every outer tick)
+_OUTER_SETPOINTS = (VelocitySetpoint, PositionSetpoint)
+_INNER_SETPOINTS = (AttitudeSetpoint, RateSetpoint, ThrustMomentSetpoint)
 
 
 @dataclass(frozen=True, slots=True)
@@ -169,7 +173,7 @@ class SimCore:
     def _attitude_q(self) -> tuple[float, float, float, float]:
         """Attitude quaternion now (computed once per physics step)."""
         if self._q_cache_k != self._k:
-            self._q_cache = quat_normalize(quat_from_euler(*self._fdm.euler_rad()))
+            self._q_cache = unit_quat_from_euler(*self._fdm.euler_rad())
             self._q_cache_k = self._k
         return self._q_cache
 
@@ -305,7 +309,7 @@ class SimCore:
         if sp is None:
             self._hold_pos = None
         elif (self._armed and self._task is None
-              and isinstance(sp, AttitudeSetpoint | RateSetpoint | ThrustMomentSetpoint)):
+              and isinstance(sp, _INNER_SETPOINTS)):
             self._apply_inner(sp, attitude_now=True)
 
     @property
@@ -345,28 +349,39 @@ class SimCore:
     # -- stepping ---------------------------------------------------------------------------
     def step(self, n: int = 1) -> None:
         """Advance n physics steps."""
-        fdm = self._fdm
+        fdm_step = self._fdm.step
+        rates_frd = self._fdm.rates_frd
+        euler_rad = self._fdm.euler_rad
         casc = self.cascade
+        update_rates = casc.update_rates
         dt = self.dt_s
         od = self._outer_div
         ad = self._att_div
+        k = self._k
         for _ in range(n):
-            k = self._k
+            # the mode and the outer loop's outputs change only in _outer_tick (below)
             mode = self._mode
-            if mode == _MODE_ATT and k % ad == 0:
-                self._rate_sp = casc.update_attitude(self._attitude_q(), self._q_sp,
-                                                     self._yaw_rate_ff)
-            if mode in (_MODE_ATT, _MODE_RATE):
-                thrusts = casc.update_rates(dt, fdm.rates_frd(), self._rate_sp,
-                                            self._thrust_norm_sp, self._landed)
+            if mode == _MODE_ATT:
+                if k % ad == 0:
+                    if self._q_cache_k != k:  # (_attitude_q, inlined)
+                        self._q_cache = unit_quat_from_euler(*euler_rad())
+                        self._q_cache_k = k
+                    self._rate_sp = casc.update_attitude(self._q_cache, self._q_sp,
+                                                         self._yaw_rate_ff)
+                thrusts = update_rates(dt, rates_frd(), self._rate_sp, self._thrust_norm_sp,
+                                       self._landed)
+            elif mode == _MODE_RATE:
+                thrusts = update_rates(dt, rates_frd(), self._rate_sp, self._thrust_norm_sp,
+                                       self._landed)
             elif mode == _MODE_DIRECT:
                 thrusts = self._direct_thrusts
             else:
                 thrusts = self._zero
             self._thrusts_cmd = thrusts
-            fdm.step(thrusts)
-            self._k = k + 1
-            if (k + 1) % od == 0:
+            fdm_step(thrusts)
+            k += 1
+            self._k = k
+            if k % od == 0:
                 # sample the new state and run the outer loop (its output acts from the
                 # next physics step), so state read between steps is never stale
                 self._outer_tick()
@@ -386,7 +401,7 @@ class SimCore:
         if self.world.sensor_faults:
             self._sensors = self.world.sensors_healthy(t)
 
-        w = self._wind.update(t, dt)
+        w = self._wind.update(t, dt) if self._wind.models else (0.0, 0.0, 0.0)  # calm: skip
         if w != self._wind_value:
             self._wind_value = w
             fdm.set_wind_ned(*w)
@@ -502,11 +517,11 @@ class SimCore:
             self._inner_sp = None
             self._thrust_norm_sp = 0.0
             return
-        yaw_now = self._fdm.euler_rad()[2]
         sp: Setpoint | None
         if self._task is not None:
             sp = self._task.update(TaskContext(
-                t, self._est_pos, self._est_vel, yaw_now, self._landed, self.params,
+                t, self._est_pos, self._est_vel, self._fdm.euler_rad()[2], self._landed,
+                self.params,
                 (float(self.home_ned_m[0]), float(self.home_ned_m[1]),
                  float(self.home_ned_m[2])),
             ))
@@ -517,7 +532,7 @@ class SimCore:
                 self._hold_pos = self._est_pos
             sp = PositionSetpoint(self._hold_pos, None, None, self._yaw_sp)
 
-        if isinstance(sp, VelocitySetpoint | PositionSetpoint):
+        if isinstance(sp, _OUTER_SETPOINTS):
             self._inner_sp = None
             self._update_yaw(sp, dt)
             if isinstance(sp, VelocitySetpoint):
@@ -528,8 +543,7 @@ class SimCore:
                 dt, self._est_pos, self._est_vel, pos_sp, vel_ff, acc_ff, self._yaw_sp,
                 self._landed,
             )
-            climb = -self.cascade.vel_sp[2] > self._p_lnd_z_vel
-            if self._landed and not climb:
+            if self._landed and not -self.cascade.pc.vel_sp[2] > self._p_lnd_z_vel:  # no climb
                 self._mode = _MODE_IDLE
                 self._thrust_norm_sp = 0.0
                 self.cascade.rate_int = [0.0, 0.0, 0.0]

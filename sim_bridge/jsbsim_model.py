@@ -62,6 +62,25 @@ _WGS84_A_M = 6378137.0
 _WGS84_E2 = 6.69437999014e-3
 
 
+def unit_quat_from_euler(roll: float, pitch: float, yaw: float
+                         ) -> tuple[float, float, float, float]:
+    """Unit quaternion (w, x, y, z), body FRD -> NED, of ZYX Euler angles [rad]:
+    contract.frames' quat_normalize(quat_from_euler(...)) in one call with the same
+    arithmetic (the same bits), for the attitude loop's conversion of `euler_rad()`."""
+    cos, sin = math.cos, math.sin
+    cr, sr = cos(0.5 * roll), sin(0.5 * roll)
+    cp, sp = cos(0.5 * pitch), sin(0.5 * pitch)
+    cy, sy = cos(0.5 * yaw), sin(0.5 * yaw)
+    w = cr * cp * cy + sr * sp * sy
+    x = sr * cp * cy - cr * sp * sy
+    y = cr * sp * cy + sr * cp * sy
+    z = cr * cp * sy - sr * sp * cy
+    n = math.sqrt(w * w + x * x + y * y + z * z)
+    if n < 1e-12:
+        return (1.0, 0.0, 0.0, 0.0)
+    return (w / n, x / n, y / n, z / n)
+
+
 class ModelMismatchError(RuntimeError):
     """The committed JSBSim XML differs from what the vehicle spec renders."""
 
@@ -380,6 +399,25 @@ class JSBSimHexa:
         self.rotor_speed_rad_s = [0.0] * len(spec.rotors)
         self.rotor_thrust_n = [0.0] * len(spec.rotors)
         self.t_s = 0.0
+        # bound once: the per-step path calls these 9 times a step
+        self._force_setters = [n.set_double_value for n in self._force_nodes]
+        self._set_moment = self._moment_node.set_double_value
+        self._set_speed_sum = self._speed_sum_node.set_double_value
+        self._get_w_aero = self._w_aero_node.get_double_value
+        self._run = fdm.run
+        self._get_p = self._n_p.get_double_value
+        self._get_q = self._n_q.get_double_value
+        self._get_r = self._n_r.get_double_value
+        self._get_phi = self._n_phi.get_double_value
+        self._get_theta = self._n_theta.get_double_value
+        self._get_psi = self._n_psi.get_double_value
+        self._wow_getters = [n.get_double_value for n in self._wow_nodes]
+        self._get_lat = self._n_lat.get_double_value
+        self._get_lon = self._n_lon.get_double_value
+        self._get_alt = self._n_alt.get_double_value
+        self._get_vn = self._n_vn.get_double_value
+        self._get_ve = self._n_ve.get_double_value
+        self._get_vd = self._n_vd.get_double_value
 
     # -- stepping
     @property
@@ -390,7 +428,10 @@ class JSBSimHexa:
         return 0.0 if axial < 0.0 else axial
 
     def step(self, thrust_cmd_n: list[float]) -> None:
-        """Advance one physics step with per-rotor thrust commands [N] (clipped to limits)."""
+        """Advance one physics step with per-rotor thrust commands [N] (clipped to limits).
+
+        The per-step hot path: property setters are bound once in __init__, the axial factor
+        is inlined (the same arithmetic as `axial_thrust_factor`)."""
         speeds = self.rotor_speed_rad_s
         thrusts = self.rotor_thrust_n
         ct = self._ct
@@ -400,8 +441,10 @@ class JSBSimHexa:
         sqrt = math.sqrt
         yaw = 0.0
         speed_sum = 0.0
-        ct_eff = ct * self.axial_thrust_factor
-        for i, c in enumerate(thrust_cmd_n):
+        axial = 1.0 - abs(self._get_w_aero()) * _AXIAL_PER_FPS
+        ct_eff = ct * (0.0 if axial < 0.0 else axial)
+        for i, (c, set_force, yaw_gain) in enumerate(
+                zip(thrust_cmd_n, self._force_setters, self._yaw_gain, strict=False)):
             w_cmd = sqrt(c / ct) if c > 0.0 else 0.0
             if w_cmd > w_max:
                 w_cmd = w_max
@@ -410,11 +453,11 @@ class JSBSimHexa:
             speeds[i] = w
             speed_sum += w
             thrusts[i] = t = ct_eff * w * w
-            yaw += self._yaw_gain[i] * t
-            self._force_nodes[i].set_double_value(t * N_TO_LBF)
-        self._moment_node.set_double_value(yaw * NM_TO_LBFFT)
-        self._speed_sum_node.set_double_value(speed_sum)
-        self.fdm.run()
+            yaw += yaw_gain * t
+            set_force(t * N_TO_LBF)
+        self._set_moment(yaw * NM_TO_LBFFT)
+        self._set_speed_sum(speed_sum)
+        self._run()
         self.t_s += self.dt_s
 
     def set_wind_ned(self, n_m_s: float, e_m_s: float, d_m_s: float) -> None:
@@ -427,26 +470,23 @@ class JSBSimHexa:
     # -- state
     def rates_frd(self) -> tuple[float, float, float]:
         """Body rates p, q, r [rad/s]."""
-        return (self._n_p.get_double_value(), self._n_q.get_double_value(),
-                self._n_r.get_double_value())
+        return (self._get_p(), self._get_q(), self._get_r())
 
     def euler_rad(self) -> tuple[float, float, float]:
         """Roll, pitch, yaw [rad] (ZYX, body FRD relative to local NED)."""
-        return (self._n_phi.get_double_value(), self._n_theta.get_double_value(),
-                self._n_psi.get_double_value())
+        return (self._get_phi(), self._get_theta(), self._get_psi())
 
     def position_ned_m(self) -> tuple[float, float, float]:
         """CG position in local NED about the start point [m]."""
         return (
-            (self._n_lat.get_double_value() - self._lat0_rad) * self._r_north_m,
-            (self._n_lon.get_double_value() - self._lon0_rad) * self._r_east_m,
-            self._alt0_m - self._n_alt.get_double_value(),
+            (self._get_lat() - self._lat0_rad) * self._r_north_m,
+            (self._get_lon() - self._lon0_rad) * self._r_east_m,
+            self._alt0_m - self._get_alt(),
         )
 
     def velocity_ned_m_s(self) -> tuple[float, float, float]:
         """CG velocity relative to the ground in local NED [m/s]."""
-        return (self._n_vn.get_double_value() * FT_TO_M, self._n_ve.get_double_value() * FT_TO_M,
-                self._n_vd.get_double_value() * FT_TO_M)
+        return (self._get_vn() * FT_TO_M, self._get_ve() * FT_TO_M, self._get_vd() * FT_TO_M)
 
     def contacts_wow(self) -> list[bool]:
         """Weight-on-wheels of every contact point (4 gear feet, then the crash hubs)."""
@@ -454,7 +494,10 @@ class JSBSimHexa:
 
     def on_ground(self) -> bool:
         """True if any contact point touches the ground."""
-        return any(n.get_double_value() > 0.5 for n in self._wow_nodes)
+        for get in self._wow_getters:  # noqa: SIM110 - a loop, not any(): no generator
+            if get() > 0.5:
+                return True
+        return False
 
 
 def main() -> int:
