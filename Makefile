@@ -32,9 +32,20 @@ run: $(VENV)/.installed
 lint: $(STAMP)
 	$(VENV)/bin/ruff check .
 
+# Two passes (docs/testing.md): everything else on two xdist workers, then the tests that
+# measure the wall clock (marker realtime) and the browser ones serially. Both passes run;
+# the target fails if either does. Figures for make bench: out/test-*.xml, out/test-wall.json.
+TEST_SERIAL_MARKS := realtime or browser
 test: setup-dev
 	$(VENV)/bin/ruff check .
-	$(VENV)/bin/pytest -q -rs
+	@mkdir -p out
+	@t0=$$(date +%s); rc=0; \
+	$(VENV)/bin/pytest -q -rs -n 2 --dist worksteal -m "not ($(TEST_SERIAL_MARKS))" \
+		--junitxml=out/test-parallel.xml || rc=$$?; \
+	$(VENV)/bin/pytest -q -rs -p no:xdist -m "$(TEST_SERIAL_MARKS)" \
+		--junitxml=out/test-realtime.xml || { r=$$?; [ $$rc -ne 0 ] || rc=$$r; }; \
+	echo "{\"wall_s\": $$(( $$(date +%s) - t0 )), \"exit\": $$rc}" > out/test-wall.json; \
+	cat out/test-wall.json; exit $$rc
 
 # Fresh random examples, many of them, for the hostile-input tests (make test is derandomized).
 fuzz: setup-dev

@@ -1,18 +1,82 @@
-"""Suite-wide test settings.
+"""Suite-wide test settings: hypothesis profiles, the real-time marker's guard, CPU figures.
 
 Hypothesis runs derandomized under ``make test`` (the profile ``ci``, the default): every
 run draws the same examples, so the suite's verdict depends on the code alone and a red run
 is reproducible. ``make fuzz`` selects the profile ``fuzz``: fresh random examples and many
 more of them, to look for new failures; anything it finds is fixed and pinned as a named
 example in the test it came from.
+
+``make test`` runs in two passes (docs/testing.md): everything not marked ``realtime`` on two
+pytest-xdist workers, then the ``realtime`` set serially. A ``realtime`` test measures the wall
+clock (a rate, a timeout, a radio's bytes per second), so it must not share the two cores with
+another test: collected inside an xdist worker it is skipped with a reason, never run
+starved.
+
+Every test's CPU seconds (this process plus the children it reaped: simulators, CLIs) go into
+its report as the user property ``cpu_s`` (so into ``--junitxml``); wall figures on a shared
+machine swing with the load, CPU figures much less (bench/suite_bench.py reads both).
 """
 
 from __future__ import annotations
 
 import os
+import resource
+import time
 
+import pytest
 from hypothesis import settings
 
 settings.register_profile("ci", derandomize=True, print_blob=True)
 settings.register_profile("fuzz", derandomize=False, print_blob=True, max_examples=1000)
 settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci"))
+
+_CPU0 = pytest.StashKey[float]()
+
+REALTIME_IN_WORKER = (
+    "realtime: measures the wall clock, so it runs in make test's serial pass "
+    "(pytest -m realtime), never beside another xdist worker"
+)
+
+
+def _cpu_s() -> float:
+    """CPU seconds of this process (all threads) and of its reaped children."""
+    children = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return time.process_time() + children.ru_utime + children.ru_stime
+
+
+REALTIME_ELSEWHERE = (
+    # 100 Hz of SET_ATTITUDE_TARGET at 2x real time: 200 Hz of wall clock, the rate that
+    # starved tests/test_fly_attitude_rate.py under load (its owner: move it to 1x + marker)
+    "tests/test_geometric_rate.py::test_thesis_circle_attitude_rate_over_mavsdk",
+    # SPEED = 1.0: a 5 s simulation-clock timeout measured against the wall clock
+    "tests/clients/test_client_failure_injection.py::",
+    # SPEED = 1.0: the joystick stream and COM_RC_LOSS_T run on the wall clock
+    "tests/clients/test_client_joystick.py::",
+)
+"""Wall-clock tests in files this conftest's owner does not edit, marked ``realtime`` here by
+node id (prefix) until their own files carry the marker."""
+
+
+@pytest.hookimpl(tryfirst=True)  # before -m deselects by marker
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    in_worker = bool(os.environ.get("PYTEST_XDIST_WORKER"))
+    skip = pytest.mark.skip(reason=REALTIME_IN_WORKER)
+    for item in items:
+        if item.nodeid.startswith(REALTIME_ELSEWHERE):
+            item.add_marker(pytest.mark.realtime)
+        if in_worker and item.get_closest_marker("realtime") is not None:
+            item.add_marker(skip)
+
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_runtest_setup(item: pytest.Item):
+    item.stash[_CPU0] = _cpu_s()
+    yield
+
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_runtest_makereport(item: pytest.Item, call: pytest.CallInfo):
+    if call.when == "teardown" and _CPU0 in item.stash:
+        item.user_properties.append(("cpu_s", round(_cpu_s() - item.stash[_CPU0], 3)))
+    yield
+

@@ -33,7 +33,7 @@ from airframe.spec import load_vehicle_spec
 from contract.modes import FlightMode as Px4Mode
 from sim_bridge.mavlink import PX4_SITL_HOME, mavlink
 
-pytestmark = pytest.mark.mavlink
+pytestmark = [pytest.mark.mavlink, pytest.mark.realtime]  # the MAVSDK wire set at 1x
 ORIGIN = PX4_SITL_HOME
 PARAMS = load_vehicle_params("custom_hexa")
 

@@ -53,13 +53,20 @@ def write_mission(tmp_path: Path) -> Path:
 
 @pytest.mark.slow
 @pytest.mark.mavlink
+@pytest.mark.realtime
 def test_gcs_fly_sim_attitude_rate_flies_the_circle_part(tmp_path):
     """The whole CLI path: simulator child, MAVSDK, runner at 100 Hz, SET_ATTITUDE_TARGET.
-    Measured 0.3 cm RMS (1x real time) and 0.5 cm (2x) truth cross-track on custom_hexa."""
+    Measured 0.3 cm RMS (1x real time) and 0.5 cm (2x) truth cross-track on custom_hexa.
+
+    At 1x (a realtime test, make test's serial pass): at --sim-speed 2 the 100 Hz of
+    simulated time is 200 Hz of wall clock (a 5 ms period for a gRPC call and a tick), and
+    with a busy core the runner skipped late ticks ("fell behind by more than a period") so
+    ``achieved_rate_hz`` fell out of its 10 %: the flake of issue 17. At 1x the period is
+    the product's own 10 ms."""
     mission = write_mission(tmp_path)
     rec = tmp_path / "rec.csv"
     proc = subprocess.run(
-        [sys.executable, "-m", "gcs.cli.main", "fly", str(mission), "--sim", "--sim-speed", "2",
+        [sys.executable, "-m", "gcs.cli.main", "fly", str(mission), "--sim", "--sim-speed", "1",
          "--controller", "attitude-rate", "--record", str(rec), "--json"],
         capture_output=True, text=True, timeout=240, cwd=ROOT,
         env={**os.environ, "MAVLINK20": "1"},

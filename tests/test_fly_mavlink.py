@@ -232,6 +232,7 @@ async def test_pause_holds_then_reverse_flies_back_over_mavsdk(tmp_path):
     assert np.max(np.abs(pts[back][:, 1])) < 0.15
 
 
+@pytest.mark.realtime  # "within a second" of the wall clock, with the default watchdog
 async def test_killed_guidance_task_gets_hold_within_a_second(tmp_path):
     marks = {}
 

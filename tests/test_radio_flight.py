@@ -15,7 +15,7 @@ import pytest
 from sim_bridge.radio import RadioEmulatorProcess
 from sim_bridge.radio_link import RadioLinkConfig
 
-pytestmark = [pytest.mark.mavlink, pytest.mark.slow]
+pytestmark = [pytest.mark.mavlink, pytest.mark.slow, pytest.mark.realtime]  # bytes per wall second
 
 _spec = importlib.util.spec_from_file_location(
     "radio_bench", Path(__file__).resolve().parents[1] / "bench" / "radio_bench.py"

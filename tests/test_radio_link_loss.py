@@ -30,7 +30,7 @@ from gcs.sim_launcher import free_udp_port
 from sim_bridge.radio import RadioEmulator
 from sim_bridge.radio_link import RadioLinkConfig
 
-pytestmark = [pytest.mark.mavlink, pytest.mark.slow]
+pytestmark = [pytest.mark.mavlink, pytest.mark.slow, pytest.mark.realtime]  # wall-clock failsafes
 
 _spec = importlib.util.spec_from_file_location(
     "link_loss_bench", Path(__file__).resolve().parents[1] / "bench" / "link_loss_bench.py"

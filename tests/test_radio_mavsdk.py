@@ -26,7 +26,7 @@ from gcs.sim_launcher import free_udp_port
 from sim_bridge.radio import RadioEmulatorProcess
 from sim_bridge.radio_link import RadioLinkConfig
 
-pytestmark = pytest.mark.mavlink
+pytestmark = [pytest.mark.mavlink, pytest.mark.realtime]  # the radio budget per wall second
 
 SHARE = 0.5
 CAPACITY_B_S = 5760.0

@@ -16,7 +16,7 @@ from gcs.scenario.loader import load_scenario, resolve
 from gcs.scenario.mavlink import fly_mavlink
 from gcs.scenario.run import evaluate
 
-pytestmark = [pytest.mark.mavlink, pytest.mark.slow]
+pytestmark = [pytest.mark.mavlink, pytest.mark.slow, pytest.mark.realtime]  # 1x, 50 Hz
 
 
 def fly_both(name: str):

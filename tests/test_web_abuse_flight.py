@@ -20,7 +20,7 @@ import pytest
 
 from bench.abuse_bench import flights
 
-pytestmark = pytest.mark.mavlink
+pytestmark = [pytest.mark.mavlink, pytest.mark.realtime]  # a tick-interval p99 bound
 
 ABUSED_P99_BOUND_S = 0.15
 
