@@ -118,6 +118,14 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--top", type=int, default=TOP, help="how many slowest tests")
     args = parser.parse_args(argv)
     paths = args.junit or list(DEFAULT_JUNIT)
+    missing = [p for p in (args.junit or []) if not p.is_file()]
+    if missing:
+        problems = [{"loc": f"--junit {p}", "msg": "no such file"} for p in missing]
+        if args.json:
+            emit_json({"ok": False, "problems": problems})
+        else:
+            sys.stderr.write("".join(f"suite_bench: {p}: no such file\n" for p in missing))
+        return 2
     try:
         result = figures(paths, wall_file=None if args.junit else WALL_FILE, top=args.top)
     except (ET.ParseError, OSError, ValueError) as exc:
