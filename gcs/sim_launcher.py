@@ -32,6 +32,7 @@ import ctypes
 import json
 import logging
 import os
+import random
 import select
 import shutil
 import signal
@@ -60,8 +61,44 @@ class SimLaunchError(RuntimeError):
     """The simulator did not start (exited, or sent nothing); the message has its log tail."""
 
 
+PICK_PORTS = (20000, 32768)
+"""Where free_udp_port picks [first, end): below Linux's default ephemeral range
+(net.ipv4.ip_local_port_range 32768-60999), which every unbound socket's sendto/connect
+draws from, so no such socket can take a picked port before its owner binds it."""
+_picked: set[int] = set()
+_pick_rng = random.SystemRandom()  # os.urandom: a test's random.seed() cannot align processes
+
+
+def _ephemeral_range() -> tuple[int, int]:
+    try:
+        first, last = Path("/proc/sys/net/ipv4/ip_local_port_range").read_text().split()
+        return int(first), int(last) + 1
+    except (OSError, ValueError):
+        return 32768, 61000
+
+
 def free_udp_port(host: str = LOOPBACK) -> int:
-    """A UDP port on ``host`` that nothing is bound to right now."""
+    """A UDP port on ``host`` that nothing is bound to right now.
+
+    Picked at random in ``PICK_PORTS`` (outside the kernel's ephemeral range, and never the
+    same one twice in this process), checked by binding it; the kernel's choice (port 0)
+    where that range overlaps the ephemeral one or no pick binds. Parallel test workers and
+    the sockets they open meanwhile therefore do not race for one port between the pick and
+    the bind (the simulator child binds the API/GCS port a second or two later)."""
+    lo, hi = PICK_PORTS
+    e_lo, e_hi = _ephemeral_range()
+    if hi <= e_lo or lo >= e_hi:
+        for _ in range(64):
+            port = _pick_rng.randrange(lo, hi)
+            if port in _picked:
+                continue
+            with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+                try:
+                    s.bind((host, port))
+                except OSError:
+                    continue
+            _picked.add(port)
+            return port
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
         s.bind((host, 0))
         return int(s.getsockname()[1])

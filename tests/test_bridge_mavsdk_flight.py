@@ -2,7 +2,9 @@
 
 Pass criteria follow PX4's test/mavsdk_tests where they exist (takeoff altitude within 0.3 m of
 ground truth, offboard position within 0.3 m in 10 s); the rest are the issue's numbers.
-Timing-sensitive checks run the bridge at --speed 1.
+Timing-sensitive checks run the bridge at --speed 1. The flights sleep wall-clock seconds and
+judge what the vehicle did meanwhile, so they are the MAVSDK wire set of marker ``realtime``
+(make test's serial pass); the arming refusals assert no time and run in the parallel pass.
 """
 
 from __future__ import annotations
@@ -33,7 +35,7 @@ from airframe.spec import load_vehicle_spec
 from contract.modes import FlightMode as Px4Mode
 from sim_bridge.mavlink import PX4_SITL_HOME, mavlink
 
-pytestmark = [pytest.mark.mavlink, pytest.mark.realtime]  # the MAVSDK wire set at 1x
+pytestmark = pytest.mark.mavlink
 ORIGIN = PX4_SITL_HOME
 PARAMS = load_vehicle_params("custom_hexa")
 
@@ -60,6 +62,7 @@ def _mean_truth(sampler: Sampler, t0: float) -> np.ndarray:
     return np.mean(np.array(pts), axis=0)
 
 
+@pytest.mark.realtime
 async def test_takeoff_hold_land_with_ground_truth():
     with running_bridge() as bridge:
         async with mavsdk_system(bridge.api_port) as (_sdk, system, _h):
@@ -123,6 +126,7 @@ async def test_arming_denied_in_air_disarm_and_takeoff_when_disarmed_are_denied(
             assert not await first_where(tel.subscribe_armed(), lambda a: not a, 5)
 
 
+@pytest.mark.realtime
 async def test_offboard_velocity_one_setpoint_entry_distance_and_setpoint_loss_failsafe():
     loss_t = float(PARAMS.get("COM_OF_LOSS_T"))
     assert int(PARAMS.get("COM_OBL_RC_ACT")) == 5  # Hold
@@ -181,6 +185,7 @@ async def test_offboard_velocity_one_setpoint_entry_distance_and_setpoint_loss_f
             observer.close()
 
 
+@pytest.mark.realtime
 async def test_offboard_attitude_rate_position_and_thrust_torque_fly_as_commanded():
     hover = load_vehicle_spec("custom_hexa").hover_thrust_norm
     with running_bridge() as bridge:

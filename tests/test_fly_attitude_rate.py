@@ -71,7 +71,7 @@ def test_gcs_fly_sim_attitude_rate_flies_the_circle_part(tmp_path):
         capture_output=True, text=True, timeout=240, cwd=ROOT,
         env={**os.environ, "MAVLINK20": "1"},
     )  # fmt: skip
-    assert proc.returncode == 0, proc.stderr[-3000:]
+    assert proc.returncode == 0, (proc.stdout[-2000:], proc.stderr[-2000:])
     lines = [ln for ln in proc.stdout.splitlines() if ln.strip()]
     assert len(lines) == 1
     s = json.loads(lines[0])

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import pytest
 
-from gcs.sim_launcher import SimLaunchError, SimProcess
+from gcs.sim_launcher import PICK_PORTS, SimLaunchError, SimProcess, free_udp_port
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -40,6 +40,22 @@ def _gone(pid: int, within_s: float) -> bool:
             return True
         time.sleep(0.1)
     return False
+
+
+def test_free_ports_are_distinct_bindable_and_outside_the_ephemeral_range() -> None:
+    """Parallel workers: a picked port is never one an unbound socket's sendto can draw."""
+    import random
+    import socket
+
+    first, _last = map(int, Path("/proc/sys/net/ipv4/ip_local_port_range").read_text().split())
+    if first < PICK_PORTS[1]:
+        pytest.skip(f"this kernel's ephemeral range starts at {first}: the kernel picks")
+    random.seed(0)  # a test's seed does not make two processes pick alike (SystemRandom)
+    ports = [free_udp_port() for _ in range(200)]
+    assert len(set(ports)) == 200
+    assert all(PICK_PORTS[0] <= p < PICK_PORTS[1] for p in ports)
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", ports[-1]))
 
 
 def test_command_ports_and_world_file() -> None:
