@@ -25,8 +25,11 @@ from pymavlink.dialects.v20 import common as mavlink  # noqa: E402
 from gcs.sim_launcher import free_udp_port
 
 REPO = Path(__file__).resolve().parents[1]
-
-
+STARTUP_TIMEOUT_S = 60.0
+"""How long running_bridge() waits for the child's first datagram [s, wall clock]: Python,
+pymavlink and JSBSim load in 1-2 s on an idle core and ten times that on a loaded machine.
+Start-up is not what the tests measure: their own timeouts (a HEARTBEAT within 5 s, MAVSDK
+discovery within 10 s) start once the bridge is up."""
 
 
 @dataclass
@@ -55,6 +58,23 @@ class BridgeProcess:
         self.proc = subprocess.Popen(cmd, cwd=REPO, stdout=self._log, stderr=subprocess.STDOUT)
         return self
 
+    def wait_ready(self, timeout_s: float = STARTUP_TIMEOUT_S) -> BridgeProcess:
+        """Block until the bridge's first datagram reaches the API port (held by a socket of
+        ours meanwhile, then released for MAVSDK or a peer), as gcs.sim_launcher does; an
+        AssertionError with the log's tail if the child exits or stays silent."""
+        with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as sock:
+            sock.bind(("127.0.0.1", self.api_port))
+            sock.settimeout(0.2)
+            end = time.monotonic() + timeout_s
+            while time.monotonic() < end:
+                try:
+                    sock.recvfrom(65535)
+                    return self
+                except TimeoutError:
+                    pass
+                assert self.alive, f"bridge exited at start:\n{self.log_text()[-3000:]}"
+        raise AssertionError(f"bridge silent for {timeout_s} s:\n{self.log_text()[-3000:]}")
+
     @property
     def alive(self) -> bool:
         return self.proc is not None and self.proc.poll() is None
@@ -78,9 +98,10 @@ class BridgeProcess:
 
 @contextlib.contextmanager
 def running_bridge(*args: str, speed: float = 1.0, instance: int = 0) -> Iterator[BridgeProcess]:
-    """A started bridge, stopped (and its log kept for failure messages) afterwards."""
+    """A started bridge, up (its first datagram arrived), stopped afterwards."""
     bridge = BridgeProcess(args=tuple(args), speed=speed, instance=instance).start()
     try:
+        bridge.wait_ready()
         yield bridge
     finally:
         bridge.stop()
