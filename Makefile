@@ -32,15 +32,18 @@ run: $(VENV)/.installed
 lint: $(STAMP)
 	$(VENV)/bin/ruff check .
 
-# Two passes (docs/testing.md): everything else on two xdist workers, then the tests that
-# measure the wall clock (marker realtime) and the browser ones serially. Both passes run;
-# the target fails if either does. Figures for make bench: out/test-*.xml, out/test-wall.json.
+# Two passes (docs/testing.md): everything else, then the tests that measure the wall clock
+# (marker realtime) and the browser ones, serially. Both passes run; the target fails if
+# either does. Figures for make bench: out/test-*.xml, out/test-wall.json.
+# TEST_WORKERS=2 runs the first pass on two pytest-xdist workers: not the default until it is
+# shown stable on a quiet 2-core machine (docs/testing.md, "Parallel").
 TEST_SERIAL_MARKS := realtime or browser
+TEST_WORKERS ?= 0
 test: setup-dev
 	$(VENV)/bin/ruff check .
 	@mkdir -p out
 	@t0=$$(date +%s); rc=0; \
-	$(VENV)/bin/pytest -q -rs -n 2 --dist worksteal -m "not ($(TEST_SERIAL_MARKS))" \
+	$(VENV)/bin/pytest -q -rs -n $(TEST_WORKERS) --dist worksteal -m "not ($(TEST_SERIAL_MARKS))" \
 		--junitxml=out/test-parallel.xml || rc=$$?; \
 	$(VENV)/bin/pytest -q -rs -p no:xdist -m "$(TEST_SERIAL_MARKS)" \
 		--junitxml=out/test-realtime.xml || { r=$$?; [ $$rc -ne 0 ] || rc=$$r; }; \
