@@ -213,16 +213,17 @@ class MavPeer:
 
 
 @contextlib.asynccontextmanager
-async def mavsdk_system(port: int, timeout_s: float = 10.0) -> AsyncIterator[tuple]:
-    """(mavsdk, system, connection handle) of a MAVSDK ground station on ``udpin`` ``port``."""
+async def mavsdk_at(url: str, timeout_s: float = 10.0) -> AsyncIterator[tuple]:
+    """(mavsdk, system, connection handle): MAVSDK 4.x's documented start, a ground-station
+    ``Mavsdk`` with one connection to ``url`` and its first autopilot."""
     from mavsdk.asyncio import ComponentType, Configuration, Mavsdk
 
     config = Configuration.create_with_component_type(ComponentType.GROUND_STATION)
     sdk = Mavsdk(config)
     try:
-        handle = await sdk.add_any_connection(f"udpin://127.0.0.1:{port}")
+        handle = await sdk.add_any_connection(url)
         system = await sdk.first_autopilot(timeout_s=timeout_s)
-        assert system is not None, f"no autopilot discovered on port {port} in {timeout_s} s"
+        assert system is not None, f"no autopilot discovered at {url} in {timeout_s} s"
         yield sdk, system, handle
     finally:
         destroy = getattr(sdk, "destroy", None)
@@ -230,6 +231,11 @@ async def mavsdk_system(port: int, timeout_s: float = 10.0) -> AsyncIterator[tup
             result = destroy()
             if hasattr(result, "__await__"):
                 await result
+
+
+def mavsdk_system(port: int, timeout_s: float = 10.0):
+    """:func:`mavsdk_at` a MAVSDK ground station on ``udpin`` ``port`` of loopback."""
+    return mavsdk_at(f"udpin://127.0.0.1:{port}", timeout_s)
 
 
 async def first_where(agen, predicate=lambda _v: True, timeout_s: float = 10.0):

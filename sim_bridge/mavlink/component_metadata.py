@@ -52,16 +52,15 @@ METADATA_SOURCE = Path(__file__).resolve().parents[2] / "firmware_params" / "par
 
 
 class _UriMessage(mavlink.MAVLink_message):
-    """Base for the two messages pymavlink lacks; ``pack`` gives the MAVLink 2 frame."""
+    """Base for the two messages pymavlink lacks; ``pack`` gives the MAVLink 2 frame of the
+    payload each subclass's ``_body()`` packs."""
 
     crc_extra = 0
 
-    def _body(self) -> bytes:
-        raise NotImplementedError
-
     def pack(self, mav, force_mavlink1: bool = False) -> bytes:
         """The MAVLink 2 frame (neither message exists in MAVLink 1)."""
-        return self._pack(mav, self.crc_extra, self._body(), force_mavlink1=False)
+        return self._pack(mav, self.crc_extra, self._body(),  # type: ignore[attr-defined]
+                          force_mavlink1=False)
 
 
 class ComponentMetadataMessage(_UriMessage):

@@ -7,47 +7,21 @@ metres around the simulator's home (PX4 SITL's Zurich origin).
 
 from __future__ import annotations
 
-import asyncio
-import contextlib
-from collections.abc import AsyncIterator
+from bridge_fixtures import first_where, mavsdk_at
 
 from contract.geodetic import geodetic_to_ned
 from sim_bridge.mavlink.config import PX4_SITL_HOME
 
 
-@contextlib.asynccontextmanager
-async def connect(url: str, timeout_s: float = 15.0) -> AsyncIterator:
-    """(mavsdk, system, handle) for the first autopilot at ``url`` (udpin://...)."""
-    from mavsdk.asyncio import ComponentType, Configuration, Mavsdk
-
-    sdk = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))
-    try:
-        handle = await sdk.add_any_connection(url)
-        system = await sdk.first_autopilot(timeout_s=timeout_s)
-        assert system is not None, f"no autopilot at {url} within {timeout_s} s"
-        yield sdk, system, handle
-    finally:
-        destroy = getattr(sdk, "destroy", None)
-        if destroy is not None:
-            result = destroy()
-            if hasattr(result, "__await__"):
-                await result
+def connect(url: str, timeout_s: float = 15.0):
+    """(mavsdk, system, handle) for the first autopilot at ``url`` (udpin://...): the suite's
+    one MAVSDK start (bridge_fixtures.mavsdk_at), as a user's script does it."""
+    return mavsdk_at(url, timeout_s)
 
 
 async def first(agen, predicate=lambda _v: True, timeout_s: float = 20.0):
     """First value of a MAVSDK subscription satisfying ``predicate`` (TimeoutError if none)."""
-
-    async def scan():
-        async for value in agen:
-            if predicate(value):
-                return value
-        raise AssertionError("subscription ended")
-
-    try:
-        return await asyncio.wait_for(scan(), timeout_s)
-    finally:
-        with contextlib.suppress(Exception):
-            await agen.aclose()
+    return await first_where(agen, predicate, timeout_s)
 
 
 async def truth_ned(telemetry) -> tuple[float, float, float]:

@@ -52,7 +52,7 @@ export function setToken(token) {
   sessionStorage.setItem(TOKEN_KEY, token.trim());
 }
 
-async function request(method, path, { body, query, raw } = {}) {
+export async function request(method, path, { body, query, raw } = {}) {
   const url = new URL(path, window.location.origin);
   for (const [k, v] of Object.entries(query || {})) {
     if (v !== undefined && v !== null) url.searchParams.set(k, String(v));

@@ -1,32 +1,14 @@
 // Parameter screen: search, groups, value with unit and range, non-default and changed-from-file
 // markers, edit with confirmation (refused while armed: the server says why), diff and apply
 // of a QGC .params file. Metadata is the vehicle's own (COMPONENT_METADATA); the badge says
-// when the built-in table stands in. Self-contained: mountParams(host) renders into `host`;
-// loaded on its own (one <script type="module"> line) it adds a "Params" tab to the header.
+// when the built-in table stands in. mountParams(host) renders into `host`; main.js's module
+// loader calls mount() (GET /api/ui/modules), which puts the view behind the Parameters tab.
 
-import { ApiError, getToken } from "./api.js";
+import { ApiError, request } from "./api.js";
 import { $, confirmDialog, el, toast } from "./dom.js";
 
-async function call(method, path, body) {
-  const headers = { Accept: "application/json" };
-  const token = getToken();
-  if (token) headers.Authorization = `Bearer ${token}`;
-  const init = { method, headers };
-  if (body !== undefined) {
-    headers["Content-Type"] = "application/json";
-    init.body = JSON.stringify(body);
-  }
-  const resp = await fetch(new URL(path, window.location.origin), init);
-  const text = await resp.text();
-  let data = null;
-  try {
-    data = text ? JSON.parse(text) : null;
-  } catch {
-    data = text;
-  }
-  if (!resp.ok) throw new ApiError(resp.status, data && data.detail !== undefined ? data.detail : data);
-  return data;
-}
+// One request helper for the whole page (api.js: token, JSON, ApiError with the detail).
+const call = (method, path, body) => request(method, path, { body });
 
 const paramsApi = {
   list: () => call("GET", "/api/params"),
