@@ -235,7 +235,9 @@ def test_every_command_gets_one_ack_and_a_denial_its_reason():
     assert ack.command == 31999 and ack.result == mavlink.MAV_RESULT_UNSUPPORTED
     ack = _command(room, link, mavlink.MAV_CMD_SET_MESSAGE_INTERVAL,
                    mavlink.MAVLINK_MSG_ID_PARAM_VALUE, 1000)
-    assert ack.result == mavlink.MAV_RESULT_UNSUPPORTED
+    # PX4's set_message_interval returns an error for a message it has no stream for, which
+    # mavlink_receiver.cpp answers FAILED (not UNSUPPORTED: the command itself is supported)
+    assert ack.result == mavlink.MAV_RESULT_FAILED
     ack = _command(room, link, mavlink.MAV_CMD_NAV_LAND)
     assert ack.result == mavlink.MAV_RESULT_DENIED
     assert link.of_type("STATUSTEXT")[-1].text == "Land denied: vehicle not armed"

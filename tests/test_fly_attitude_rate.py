@@ -118,18 +118,19 @@ def test_cli_refuses_attitude_rate_over_a_radio(tmp_path, capsys):
             "--controller", "attitude-rate", "--json"]  # fmt: skip
     assert main(argv) == 2
     captured = capsys.readouterr()
-    assert RADIO_REFUSAL in captured.err
-    assert "5430 B/s uplink against a 2880 B/s budget" in captured.err
-    assert captured.out == ""
+    (problem,) = json.loads(captured.out)["problems"]  # --json: one object, the problem
+    assert problem["loc"] == "--controller"
+    assert RADIO_REFUSAL in problem["msg"]
+    assert "5430 B/s uplink against a 2880 B/s budget" in problem["msg"]
 
 
 @pytest.mark.parametrize(
     "extra,message",
     [
-        (["--gains", "GAINS"], "--gains needs --controller attitude-rate"),
+        (["--gains", "GAINS"], "--gains: needs --controller attitude-rate"),
         (["--controller", "attitude-rate", "--vehicle", "x500"], "unknown vehicle 'x500'"),
         (["--controller", "attitude-rate", "--gains", "nowhere.json"],
-         "nowhere.json: cannot read gains file"),
+         "--gains: nowhere.json: no such file"),
         (["--controller", "attitude-rate", "--gains", "GAINS"], "GAINS: unknown gain(s) k_x"),
     ],
 )  # fmt: skip

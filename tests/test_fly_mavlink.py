@@ -327,10 +327,10 @@ def test_cli_refuses_a_fence_leaving_mission_naming_the_segment(tmp_path):
         timeout=60,
         cwd=ROOT,
     )
-    assert proc.returncode == 2, proc.stderr
+    assert proc.returncode == 2, proc.stderr  # bad input: checked before any connection
     out = json.loads(proc.stdout)
-    assert out["outcome"] == "refused" and "segments[1]" in out["reason"]
-    assert "geofence" in out["reason"]
+    assert out["ok"] is False
+    assert any(p["loc"] == "segments[1]" and "geofence" in p["msg"] for p in out["problems"])
 
 
 def test_cli_connect_to_nothing_fails_within_timeout(tmp_path):
@@ -355,7 +355,7 @@ def test_cli_connect_to_nothing_fails_within_timeout(tmp_path):
         cwd=ROOT,
     )
     elapsed = time.monotonic() - t0
-    assert proc.returncode == 2, proc.stderr
+    assert proc.returncode == 1, proc.stderr  # the flight could not happen (0/1/2 convention)
     out = json.loads(proc.stdout)
     assert out["outcome"] == "refused"
     assert out["reason"] == f"connect: no autopilot at {url}: nothing answered within 1 s"

@@ -112,7 +112,7 @@ def test_diff_upload_verify_download(sim, tmp_path, capsys):
         assert got.type_of(name) is ptype
         assert values_equal(got.get(name), value, ptype), name
     code, dl = gcs(capsys, "params", "download", str(out), "--connect", sim.url)
-    assert code == 2 and "exists" in dl["problems"][0]["msg"] and dl["problems"][0]["loc"] == "file"
+    assert code == 2 and "exists" in dl["problems"][0]["msg"] and dl["problems"][0]["loc"] == "FILE"
 
 
 def test_upload_reports_parameters_the_vehicle_lacks(sim, tmp_path, capsys):

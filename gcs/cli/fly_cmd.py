@@ -121,7 +121,7 @@ def attitude_rate_link_problem(url: str, rate_hz: float) -> str | None:
         frame_bytes("LOCAL_POSITION_NED") + frame_bytes("ATTITUDE_QUATERNION")
     )
     return (
-        f"--controller attitude-rate over {url}: attitude-rate needs the companion's wired "
+        f"attitude-rate over {url}: attitude-rate needs the companion's wired "
         f"link; {rate_hz:g} Hz of SET_ATTITUDE_TARGET does not fit a {baud} radio "
         f"({setpoint_bytes_s:.0f} B/s of setpoints, {plan.total_bytes_s:.0f} B/s uplink "
         f"against a {plan.budget_bytes_s:.0f} B/s budget at {baud} baud; the "
