@@ -25,9 +25,13 @@ BODY_METHODS = {"POST", "PUT", "PATCH"}
 
 
 async def _answer(send: Send, status: int, detail: str, extra: list | None = None) -> None:
+    """A refusal sent before the body was read. ``Connection: close``: the server then drops
+    the connection instead of draining the unread body on the event loop to keep it alive
+    (a 50 MB upload drained that way stalled the loop up to 0.6 s, docs/security.md)."""
     body = json.dumps({"detail": detail}).encode()
     headers = [(b"content-type", b"application/json"),
-               (b"content-length", str(len(body)).encode()), *(extra or [])]
+               (b"content-length", str(len(body)).encode()), (b"connection", b"close"),
+               *(extra or [])]
     await send({"type": "http.response.start", "status": status, "headers": headers})
     await send({"type": "http.response.body", "body": body})
 
