@@ -227,6 +227,13 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="with --sim / --in-process: world JSON (wind, faults)",
     )
     p.add_argument(
+        "--travel-planner", nargs="?", const="", default=None, metavar="FILE",
+        help="fly with the coefficient planner (docs/results/coefficient-planner.md): the "
+             "vehicle's range sensors (DISTANCE_SENSOR, OBSTACLE_DISTANCE) scale eta_trav to "
+             "stop short of what blocks the path; FILE: a JSON object of PlannerConfig "
+             "settings (default: the built-in ones)",
+    )
+    p.add_argument(
         "--connect-timeout",
         type=float,
         default=5.0,
@@ -303,6 +310,11 @@ def _input_problems(args: argparse.Namespace) -> list[dict[str, str]]:
         None if args.in_process else (args.connect or DEFAULT_URL), args.signing_key)
     if signing_problem is not None:
         out.append(problem("--signing-key", signing_problem))
+    if args.travel_planner is not None:
+        try:
+            args.planner_config = _planner_config(args.travel_planner)
+        except ValueError as exc:
+            out.append(problem("--travel-planner", str(exc)))
     if args.tlog is not None and (args.in_process or not (
             args.sim or relayable(args.connect or DEFAULT_URL))):
         out.append(problem("--tlog", "needs a UDP MAVLink link (udpin:// or udpout://, "
@@ -313,6 +325,27 @@ def _input_problems(args: argparse.Namespace) -> list[dict[str, str]]:
         except MissionError as exc:
             out.extend(as_problems(exc.problems, str(args.mission)))
     return out
+
+
+def _planner_config(path: str) -> Any:
+    """The coefficient planner's settings: the defaults ("" given), else FILE's JSON object
+    (gcs.offboard.guidance.travel_planner.PlannerConfig.from_dict). ValueError says why not."""
+    import json
+
+    from gcs.offboard.guidance.travel_planner import PlannerConfig
+
+    if not path:
+        return PlannerConfig()
+    try:
+        raw = json.loads(Path(path).read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise ValueError(f"{path}: cannot read planner settings: {exc}") from exc
+    if not isinstance(raw, dict):
+        raise ValueError(f"{path}: planner settings must be a JSON object")
+    try:
+        return PlannerConfig.from_dict(raw)
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"{path}: {exc}") from exc
 
 
 def _loop_rate_hz(args: argparse.Namespace) -> float:
@@ -432,6 +465,8 @@ async def _fly(args: argparse.Namespace, controller: Any) -> dict[str, Any]:
         connect_timeout_s=args.connect_timeout,
     )
     runner = MissionRunner(vehicle, args.mission, config, on_tick=on_tick)
+    if args.travel_planner is not None:  # both vehicles have range_scans() (a RangeSource)
+        runner.controls.enable_travel_planner(args.planner_config, vehicle.range_scans)
     loop = asyncio.get_running_loop()
     task = asyncio.current_task()
     interrupts = [0]

@@ -29,8 +29,9 @@ class LinkLostError(ValueError):
     loss); the message says why and what is possible instead. Nothing was queued."""
 
 
-def _request(kind: ControlKind, speed: float | None, ramp_s: float) -> ControlRequest:
-    return ControlRequest(kind, speed_m_s=speed, ramp_s=ramp_s)
+def _request(kind: ControlKind, speed: float | None, ramp_s: float,
+             source: str = "operator") -> ControlRequest:
+    return ControlRequest(kind, speed_m_s=speed, ramp_s=ramp_s, source=source)
 
 
 class LiveControls:
@@ -82,7 +83,8 @@ class LiveControls:
                     f"{snap.heartbeat_age_s():.1f} s); commands are not queued for its return"
                 )
 
-    def _control(self, kind: ControlKind, speed: float | None = None, ramp_s: float = 1.0) -> None:
+    def _control(self, kind: ControlKind, speed: float | None = None, ramp_s: float = 1.0,
+                 source: str = "operator") -> None:
         ctx = self._ctx
         self.refuse_if_link_lost(kind.value)
         if ctx.status.phase == RunnerPhase.LINK_RESTORED:
@@ -92,12 +94,12 @@ class LiveControls:
         if kind in (ControlKind.HOLD, ControlKind.LAND, ControlKind.RTL):
             ctx.abort = kind
         if ctx.loop is not None:
-            ctx.loop.request(_request(kind, speed, ramp_s))
+            ctx.loop.request(_request(kind, speed, ramp_s, source))
         else:
             self._pending.append((kind, speed, ramp_s))
         ctx.event(
             ctx.vehicle.clock.now(),
-            "operator",
+            source.replace(" ", "-"),  # "operator", "travel-planner"
             kind.value + (f" {speed:.3f} m/s" if speed is not None else ""),
         )
 
@@ -165,10 +167,11 @@ class LiveControls:
         self._ctx.event(self._ctx.vehicle.clock.now(), "operator", f"planner {kind}")
 
     def _planner_action(self, kind: str) -> None:
-        """The planner's blocked policy asks to land or hold: done as the operator's."""
-        self._ctx.event(self._ctx.vehicle.clock.now(), "travel-planner", f"requests {kind}")
+        """The planner's blocked policy asks to land or hold: carried out as an operator's
+        land / hold would be, and named as the planner's in the events and the outcome."""
         with contextlib.suppress(LinkLostError):  # the link-loss handling decides
-            self.land() if kind == "land" else self.hold()
+            self._control(ControlKind.LAND if kind == "land" else ControlKind.HOLD,
+                          source="travel planner")
 
     def hold(self) -> None:
         """Abort to Hold (the autopilot holds position)."""

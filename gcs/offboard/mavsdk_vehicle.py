@@ -59,7 +59,9 @@ from contract.telemetry import (
     VehicleSnapshot,
     link_lost_refusal,
 )
+from gcs.offboard.guidance.range_scan import RangeScan
 from gcs.offboard.radio_status import radio_status_messages
+from gcs.offboard.range_mavsdk import MavsdkRangeReader
 from gcs.offboard.snapshot_parts import gps_from_fields, radio_from_fields, snapshot_from_parts
 from gcs.offboard.vehicle import Clock, VehicleConnectError, VehicleError
 
@@ -153,6 +155,7 @@ class MavsdkVehicle:
         self._telemetry: TelemetryAsync | None = None
         self._direct: MavlinkDirectAsync | None = None
         self._tasks: list[asyncio.Task] = []
+        self._range: MavsdkRangeReader | None = None  # started by the first range_scans()
         self._state: dict[str, Any] = {"position_samples": 0}
         self._status: deque[StatusMessage] = deque(maxlen=_STATUS_KEEP)
         self._origin: GeodeticOrigin | None = None
@@ -280,8 +283,24 @@ class MavsdkVehicle:
                 log.exception("telemetry subscription %s failed; subscribing again", name)
             await asyncio.sleep(RESUBSCRIBE_S)
 
+    def range_scans(self) -> list[RangeScan]:
+        """The range scans received since the last call (the coefficient planner's range
+        source, as SimVehicle.range_scans): DISTANCE_SENSOR and OBSTACLE_DISTANCE through
+        gcs.offboard.range_mavsdk. The reader subscribes at the first call after connect(),
+        so a flight without the planner pays nothing for it."""
+        if self._range is not None:
+            return self._range.range_scans()
+        if self._system is not None:
+            self._range = MavsdkRangeReader(self._system, self.snapshot)
+            self._tasks.append(asyncio.get_running_loop().create_task(
+                self._range.start(), name="mavsdk-range"))
+        return []
+
     async def close(self) -> None:
         """Cancel the subscriptions and destroy the MAVSDK instance (idempotent)."""
+        reader, self._range = self._range, None
+        if reader is not None:
+            await reader.close()
         tasks, self._tasks = self._tasks, []
         for t in tasks:
             t.cancel()

@@ -56,11 +56,14 @@ class ControlKind(enum.StrEnum):
 @dataclass(frozen=True, slots=True)
 class ControlRequest:
     """One live control. ``speed_m_s``: SET_SPEED's eta_trav [m/s] (negative flies backwards,
-    None returns to the planned speeds); ``ramp_s``: blend time of any speed change [s]."""
+    None returns to the planned speeds); ``ramp_s``: blend time of any speed change [s];
+    ``source``: who asked (the operator, or the coefficient planner's blocked policy), named
+    in the flight's outcome."""
 
     kind: ControlKind
     speed_m_s: float | None = None
     ramp_s: float = 1.0
+    source: str = "operator"
 
 
 class GuidanceLike(Protocol):

@@ -361,7 +361,7 @@ class GuidanceLoop:
                     ControlKind.RTL: Action.RTL,
                 }[req.kind]
                 self._pending.clear()
-                return self._end(now_s, action, f"operator requested {req.kind.value}")
+                return self._end(now_s, action, f"{req.source} requested {req.kind.value}")
             self._apply_live(now_s, req)
 
         # 2. mode guard
