@@ -40,6 +40,7 @@ from typing import Any
 from pymavlink.dialects.v20 import common as mavlink2
 
 from gcs.offboard.link_budget import DEFAULT_SHARE, LinkPlan, link_budget
+from gcs.offboard.mavsdk_lifetime import destroy_mavsdk
 from sim_bridge.radio import RadioEmulatorProcess, RadioStatusEncoder
 from sim_bridge.radio_link import RadioLinkConfig, RadioLinkModel
 
@@ -307,7 +308,7 @@ async def _offboard_hover(
         }
     finally:
         await mavsdk.remove_connection(handle)
-        mavsdk.destroy()  # never leave it to the GC: its destructor aborts mid-test
+        destroy_mavsdk(mavsdk)  # never leave it to the GC: its destructor aborts mid-test
 
 
 def measure_mavsdk(

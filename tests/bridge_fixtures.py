@@ -22,6 +22,7 @@ os.environ.setdefault("MAVLINK20", "1")
 
 from pymavlink.dialects.v20 import common as mavlink  # noqa: E402
 
+from gcs.offboard.mavsdk_lifetime import destroy_mavsdk
 from gcs.sim_launcher import free_udp_port
 
 REPO = Path(__file__).resolve().parents[1]
@@ -226,11 +227,7 @@ async def mavsdk_at(url: str, timeout_s: float = 10.0) -> AsyncIterator[tuple]:
         assert system is not None, f"no autopilot discovered at {url} in {timeout_s} s"
         yield sdk, system, handle
     finally:
-        destroy = getattr(sdk, "destroy", None)
-        if destroy is not None:
-            result = destroy()
-            if hasattr(result, "__await__"):
-                await result
+        destroy_mavsdk(sdk)
 
 
 def mavsdk_system(port: int, timeout_s: float = 10.0):

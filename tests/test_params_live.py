@@ -29,6 +29,7 @@ from airframe.params import (
     values_equal,
 )
 from gcs.cli.main import main
+from gcs.offboard.mavsdk_lifetime import destroy_mavsdk
 from gcs.sim_launcher import SimProcess
 
 pytestmark = pytest.mark.mavlink
@@ -165,7 +166,7 @@ def test_upload_refused_while_armed(sim, tmp_path, capsys):
         code, d = gcs(capsys, "params", "diff", "custom_hexa", "--connect", sim.url)
         assert code == 0 and d["clean"], "nothing may be written while armed"
         loop.run_until_complete(ActionAsync(system).disarm())
-        mavsdk.destroy()
+        destroy_mavsdk(mavsdk)
     finally:
         loop.close()
     code, up = gcs(capsys, "params", "upload", str(mod), "--connect", sim.url, "--apply")
@@ -201,7 +202,7 @@ async def _velocity_step(url: str, step_m_s: float = 1.0, record_s: float = 3.0)
                 break
         return samples
     finally:
-        mavsdk.destroy()
+        destroy_mavsdk(mavsdk)
 
 
 def _rise_time(samples: list[tuple[float, float]], level: float) -> float:

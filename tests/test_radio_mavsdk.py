@@ -22,6 +22,7 @@ from mavsdk.plugins.offboard import VelocityNedYaw
 
 from gcs.offboard.link_budget import TxbufBackoff, link_budget
 from gcs.offboard.link_budget_mavsdk import apply_stream_plan, follow_radio_status, radio_system
+from gcs.offboard.mavsdk_lifetime import destroy_mavsdk
 from gcs.sim_launcher import free_udp_port
 from sim_bridge.radio import RadioEmulatorProcess
 from sim_bridge.radio_link import RadioLinkConfig
@@ -88,7 +89,7 @@ async def test_mavsdk_flies_offboard_over_the_radio_within_the_budget(radio_and_
         await _fly_and_measure(mavsdk, emu, budget)
     finally:
         await mavsdk.remove_connection(handle)
-        mavsdk.destroy()  # never leave it to the GC: its destructor aborts mid-test
+        destroy_mavsdk(mavsdk)  # never leave it to the GC: its destructor aborts mid-test
 
 
 async def _fly_and_measure(mavsdk, emu, budget) -> None:
@@ -165,7 +166,7 @@ async def test_the_budget_gets_through_a_30_percent_lossy_radio(radio_and_sim):
         results = await apply_stream_plan(system, plan)
     finally:
         await mavsdk.remove_connection(handle)
-        mavsdk.destroy()  # never leave it to the GC: its destructor aborts mid-test
+        destroy_mavsdk(mavsdk)  # never leave it to the GC: its destructor aborts mid-test
     accepted = sum(r.accepted for r in results)
     # command and ack each cross 30 % loss; with MAVSDK's retransmissions and 3 attempts
     # a stream is left unacknowledged with probability ~1e-4

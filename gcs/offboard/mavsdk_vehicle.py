@@ -60,6 +60,7 @@ from contract.telemetry import (
     link_lost_refusal,
 )
 from gcs.offboard.guidance.range_scan import RangeScan
+from gcs.offboard.mavsdk_lifetime import destroy_mavsdk
 from gcs.offboard.radio_status import radio_status_messages
 from gcs.offboard.range_mavsdk import MavsdkRangeReader
 from gcs.offboard.snapshot_parts import gps_from_fields, radio_from_fields, snapshot_from_parts
@@ -187,11 +188,11 @@ class MavsdkVehicle:
         try:
             await mavsdk.add_any_connection(self._url)
         except MavsdkConnectionError as e:
-            mavsdk.destroy()
+            destroy_mavsdk(mavsdk)
             raise VehicleConnectError("connect", f"cannot open {self._url}: {e}") from e
         system = await mavsdk.first_autopilot(timeout_s=timeout_s)
         if system is None:
-            mavsdk.destroy()
+            destroy_mavsdk(mavsdk)
             raise VehicleConnectError(
                 "connect", f"no autopilot at {self._url}: nothing answered within {timeout_s:g} s"
             )
@@ -311,7 +312,7 @@ class MavsdkVehicle:
         self._action = self._offboard = self._telemetry = self._direct = None
         self._system = None
         if mavsdk is not None:
-            mavsdk.destroy()
+            destroy_mavsdk(mavsdk)
         self._state["connected"] = False
 
     async def __aenter__(self) -> MavsdkVehicle:

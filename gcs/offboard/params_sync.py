@@ -19,6 +19,7 @@ from mavsdk.asyncio.plugins.telemetry import TelemetryAsync
 from mavsdk.plugins.param import ParamError as MavsdkParamError
 
 from airframe.params import ParamDiff, ParamSet, ParamType, diff_params, values_equal
+from gcs.offboard.mavsdk_lifetime import destroy_mavsdk
 
 log = logging.getLogger(__name__)
 
@@ -43,7 +44,7 @@ class Link:
 
     def close(self) -> None:
         """Destroy the MAVSDK instance (stops its threads and sockets)."""
-        self.mavsdk.destroy()
+        destroy_mavsdk(self.mavsdk)
 
 
 async def connect(url: str, timeout_s: float = 10.0) -> Link:
@@ -52,11 +53,11 @@ async def connect(url: str, timeout_s: float = 10.0) -> Link:
     try:
         await mavsdk.add_any_connection(url)
     except Exception as exc:  # MavsdkConnectionError and URL parse failures
-        mavsdk.destroy()
+        destroy_mavsdk(mavsdk)
         raise ParamSyncError(f"cannot open connection {url!r}: {exc}") from exc
     system = await mavsdk.first_autopilot(timeout_s=timeout_s)
     if system is None:
-        mavsdk.destroy()
+        destroy_mavsdk(mavsdk)
         raise ParamSyncError(f"no autopilot heartbeat on {url} within {timeout_s:g} s")
     return Link(mavsdk, system, url)
 

@@ -64,6 +64,7 @@ async def fetch_vehicle_metadata(system: Any, timeout_s: float = FETCH_TIMEOUT_S
     finally:
         with contextlib.suppress(Exception):
             await updates.aclose()
+        plugin.destroy()  # now, while the system is alive (gcs.offboard.mavsdk_lifetime)
     if not raw:
         raise MetadataError("the vehicle serves no parameter metadata (COMPONENT_METADATA)")
     params = await asyncio.to_thread(parse_px4_metadata, raw)
