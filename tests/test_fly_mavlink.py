@@ -297,8 +297,14 @@ async def test_pilot_mode_change_stops_streaming_and_is_reported(tmp_path):
     assert summary.outcome == "pilot-takeover"
     assert "RETURN_TO_LAUNCH" in summary.reason and "not fighting" in summary.reason
     assert t_report - marks["t"] < 2.5 * SPEED  # reported within ~two heartbeats
-    # the pilot's mode stands: the last heartbeats still say RTL
-    assert pilot.modes and pilot.modes[-1][1] == RTL_CUSTOM_MODE
+    # the pilot's mode stands: from the first RTL heartbeat on, the GCS never takes the vehicle
+    # back to Offboard. RTL may land and disarm inside the 2.5 s window (a short line at 3x);
+    # the autopilot then switches itself to Hold, as PX4's Commander does on disarm after
+    # Land/RTL (sim_bridge.autopilot.arming._after_disarm), so Hold after RTL is not the GCS.
+    modes = [m for _, m in pilot.modes]
+    assert RTL_CUSTOM_MODE in modes, modes
+    after = modes[modes.index(RTL_CUSTOM_MODE):]
+    assert set(after) <= {RTL_CUSTOM_MODE, HOLD_CUSTOM_MODE}, after
 
 
 async def test_geofence_leaving_mission_is_refused_before_takeoff(tmp_path):
