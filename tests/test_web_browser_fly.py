@@ -113,10 +113,15 @@ def test_controls_instruments_summary_and_kill_in_chromium(sim_server: Server, t
         home0 = page.evaluate("window.gcs.fly.instruments.last.home_distance_m")
         assert page.is_disabled("#cmd-takeoff") and page.is_disabled("#cmd-mission-start")
         assert page.is_enabled("#cmd-mission-pause") and page.is_enabled("#cmd-kill")
-        page.wait_for_timeout(2500)
+        # The instruments show the vehicle moving away from home along the line. Waited
+        # for, not sampled after a fixed wall-clock pause: the browser's last telemetry
+        # frame can be a few hundred ms old on a loaded machine (CI saw 0.37 m at 2.5 s).
+        page.wait_for_function(
+            f"() => window.gcs.fly.instruments.last.home_distance_m > {home0} + 0.4",
+            timeout=20_000)
         ins = page.evaluate("window.gcs.fly.instruments.last")
-        assert ins["flight_time_s"] - t0 >= 2.0
-        assert ins["home_distance_m"] - home0 > 0.4  # 2.5 s at 0.4 m/s away from home
+        # 0.4 m at the line's 0.4 m/s is 1 s of flight plus the acceleration from hover.
+        assert 0.5 <= ins["flight_time_s"] - t0 <= 5.0
         assert 0.2 < ins["ground_speed_m_s"] < 0.7
         assert ins["roll_rad"] is not None and ins["pitch_rad"] is not None
         assert page.inner_text("#in-time").startswith("00:")
