@@ -71,3 +71,20 @@ async def test_the_web_arm_is_a_409_when_the_vehicle_undoes_it():
                 e.reason.startswith("accepted, then undone"), e.reason
     finally:
         await flight.stop()
+
+
+def test_no_verdict_before_two_heartbeats_since_the_command():
+    """At 3x real time the 3 s confirmation is one heartbeat period (HEARTBEAT is 1 Hz of wall
+    clock): the verdict "not shown" waits for two heartbeats after the command, or for three
+    times the timeout on a silent link (a MAVLink flight failed as disarmed while taking off)."""
+    from contract.telemetry import VehicleSnapshot
+    from gcs.offboard.confirm import heard_enough
+
+    def snap(heartbeats: int) -> VehicleSnapshot:
+        return VehicleSnapshot(t_s=0.0, heartbeats=heartbeats)
+
+    assert not heard_enough(snap(12), 10, 2.9, 3.0)  # heard plenty, too early
+    assert not heard_enough(snap(11), 10, 3.1, 3.0)  # one heartbeat: its armed report may lag
+    assert heard_enough(snap(12), 10, 3.1, 3.0)
+    assert not heard_enough(snap(10), 10, 8.9, 3.0)  # silent link ...
+    assert heard_enough(snap(10), 10, 9.0, 3.0)  # ... until 3 x the timeout

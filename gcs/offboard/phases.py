@@ -14,7 +14,7 @@ from dataclasses import replace
 from contract.modes import FlightMode, LandedState
 from contract.setpoints import PositionSetpoint
 from contract.telemetry import VehicleSnapshot
-from gcs.offboard.confirm import CONFIRM_TIMEOUT_S, vehicle_says
+from gcs.offboard.confirm import CONFIRM_TIMEOUT_S, heard_enough, vehicle_says
 from gcs.offboard.flight_context import FlightContext
 from gcs.offboard.guidance.guidance_loop import Action, ControlKind, Decision
 from gcs.offboard.outcome import FlightEnd, FlightOutcome
@@ -32,6 +32,7 @@ async def arm_and_take_off(ctx: FlightContext, target_alt_m: float) -> FlightEnd
     ctx.set_phase(RunnerPhase.ARMING, "arming")
     clock = ctx.vehicle.clock
     t_arm = clock.now()
+    heartbeats0 = ctx.vehicle.snapshot().heartbeats
     await ctx.vehicle.arm()
     ctx.set_phase(RunnerPhase.TAKEOFF, f"taking off to {target_alt_m:.2f} m")
     await ctx.vehicle.takeoff(target_alt_m)
@@ -46,11 +47,13 @@ async def arm_and_take_off(ctx: FlightContext, target_alt_m: float) -> FlightEnd
         )
 
     # Believe telemetry, not the ACK: a vehicle that is not armed CONFIRM_TIMEOUT_S after
-    # the arm (refused late, or undone) ends the wait at once with the vehicle's reason.
-    up = await ctx.wait_for(
-        lambda s: there(s) or (not s.armed and clock.now() - t_arm > CONFIRM_TIMEOUT_S),
-        cfg.takeoff_timeout_s,
-    )
+    # the arm, with heartbeats heard since (gcs.offboard.confirm.heard_enough), was refused
+    # late or undone: that ends the wait at once with the vehicle's reason.
+    def undone(s: VehicleSnapshot) -> bool:
+        return not s.armed and heard_enough(s, heartbeats0, clock.now() - t_arm,
+                                            CONFIRM_TIMEOUT_S)
+
+    up = await ctx.wait_for(lambda s: there(s) or undone(s), cfg.takeoff_timeout_s)
     if up is not None and there(up):
         return None
     if up is not None:
