@@ -103,9 +103,9 @@ async def _fly_over_mavlink(vehicle: str, speed_m_s: float) -> Any:
     from airframe.spec import load_vehicle_spec
     from gcs.mission.model import Mission
     from gcs.offboard.controllers.registry import ControllerOptions, controller_factory
-    from gcs.offboard.guidance.guidance_loop import GuidanceConfig
     from gcs.offboard.mavsdk_vehicle import MavsdkVehicle, RealClock
     from gcs.offboard.runner import MissionRunner, RunnerConfig
+    from gcs.offboard.runner_config import timing_at_sim_speed
     from gcs.sim_launcher import SimProcess
 
     raw = json.loads(CIRCLE_MISSION.read_text())
@@ -120,11 +120,8 @@ async def _fly_over_mavlink(vehicle: str, speed_m_s: float) -> Any:
         controller=controller_factory(
             "attitude-rate", ControllerOptions(spec=load_vehicle_spec(vehicle))
         ),
-        offboard_stream_s=1.5 * k,
-        offboard_timeout_s=8.0 * k,
+        **timing_at_sim_speed(k, stall_s=1.0),
         connect_timeout_s=10.0,
-        watchdog_margin_s=1.0 * k,
-        guidance=GuidanceConfig(stale_after_s=1.0 * k, hold_after_s=2.0 * k),
     )
     try:
         return await MissionRunner(link, mission, config).run()

@@ -36,9 +36,9 @@ os.environ.setdefault("MAVLINK20", "1")
 from pymavlink.dialects.v20 import common as mavlink  # noqa: E402
 
 from common.mavlink_signing import create_key_file, timestamp_now  # noqa: E402
-from gcs.offboard.guidance.guidance_loop import GuidanceConfig
 from gcs.offboard.mavsdk_vehicle import MavsdkVehicle, RealClock
 from gcs.offboard.runner import MissionRunner, RunnerConfig
+from gcs.offboard.runner_config import timing_at_sim_speed
 from gcs.offboard.signing_proxy import start_signing_link
 from gcs.sim_launcher import SimProcess
 
@@ -59,11 +59,8 @@ def _mission() -> Any:
 
 
 def _config(tmp: Path) -> RunnerConfig:
-    return RunnerConfig(
-        record_path=tmp / "rec.csv", offboard_stream_s=1.5 * SPEED,
-        offboard_timeout_s=8.0 * SPEED, connect_timeout_s=10.0,
-        watchdog_margin_s=1.0 * SPEED,
-        guidance=GuidanceConfig(stale_after_s=1.0 * SPEED, hold_after_s=2.0 * SPEED))
+    return RunnerConfig(**timing_at_sim_speed(SPEED, stall_s=1.0),
+                        record_path=tmp / "rec.csv", connect_timeout_s=10.0)
 
 
 def udp_ports_of(pid: int) -> list[int]:

@@ -23,13 +23,13 @@ from pymavlink import mavutil  # noqa: E402
 
 from contract.modes import FlightMode  # noqa: E402
 from gcs.mission.model import Mission  # noqa: E402
-from gcs.offboard.guidance.guidance_loop import GuidanceConfig  # noqa: E402
 from gcs.offboard.mavsdk_vehicle import (
     MavsdkVehicle,  # noqa: E402
     RealClock,  # noqa: E402
 )
 from gcs.offboard.record import read_record  # noqa: E402
 from gcs.offboard.runner import MissionRunner, RunnerConfig, RunnerPhase  # noqa: E402
+from gcs.offboard.runner_config import timing_at_sim_speed  # noqa: E402
 from gcs.sim_launcher import SimProcess, free_udp_port  # noqa: E402
 
 pytestmark = [pytest.mark.mavlink, pytest.mark.slow]
@@ -80,24 +80,15 @@ def short_line() -> Mission:
 def config(tmp_path, speed: float = SPEED, relaxed: bool = True, **kw) -> RunnerConfig:
     """Runner settings for a simulator at `speed` x real time.
 
-    The simulator's link timers run on wall clock, so the offboard pre-stream is scaled. With
-    `relaxed`, the stall-sensitive thresholds (watchdog margin, stale telemetry) get 1 s / 1 s
+    The simulator's link timers run on wall clock, so the offboard pre-stream, its timeout and
+    the heartbeat link-loss limit are scaled (``timing_at_sim_speed``). With `relaxed`, the stall-sensitive thresholds (watchdog margin, stale telemetry) get 1 s / 1 s
     / 2 s of *wall-clock* time: this shared 2-core machine stalls processes for 0.5 s under
     load, and only the watchdog test (real time, defaults) is about those thresholds.
     """
-    extra: dict = {}
-    if relaxed:
-        extra = dict(
-            watchdog_margin_s=1.0 * speed,
-            guidance=GuidanceConfig(stale_after_s=1.0 * speed, hold_after_s=2.0 * speed),
-        )
     return RunnerConfig(
+        **{**timing_at_sim_speed(speed, stall_s=1.0 if relaxed else None), **kw},
         record_path=tmp_path / "rec.csv",
-        offboard_stream_s=1.5 * speed,
-        offboard_timeout_s=8.0 * speed,
         connect_timeout_s=10.0,
-        **extra,
-        **kw,
     )
 
 

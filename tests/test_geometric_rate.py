@@ -27,6 +27,7 @@ from gcs.offboard.controllers.attitude_rate import (
 )
 from gcs.offboard.guidance.guards import SafetyLimits
 from gcs.offboard.runner import MissionRunner, RunnerConfig
+from gcs.offboard.runner_config import timing_at_sim_speed
 from gcs.offboard.sim_vehicle import SimVehicle
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -129,7 +130,6 @@ async def test_thesis_circle_attitude_rate_over_mavsdk(tmp_path) -> None:
     """SET_ATTITUDE_TARGET body rates + thrust through MAVSDK at 100 Hz to the MAVLink
     simulator at 2x real time. Measured 0.3 cm RMS, 1.6 cm max at 0.5 m/s."""
     os.environ.setdefault("MAVLINK20", "1")
-    from gcs.offboard.guidance.guidance_loop import GuidanceConfig
     from gcs.offboard.mavsdk_vehicle import MavsdkVehicle, RealClock
     from gcs.sim_launcher import SimProcess
 
@@ -142,11 +142,8 @@ async def test_thesis_circle_attitude_rate_over_mavsdk(tmp_path) -> None:
     config = RunnerConfig(
         rate_hz=100.0,
         controller=attitude_rate_factory(SPEC),
-        offboard_stream_s=1.5 * speed,
-        offboard_timeout_s=8.0 * speed,
+        **timing_at_sim_speed(speed, stall_s=1.0),
         connect_timeout_s=10.0,
-        watchdog_margin_s=1.0 * speed,
-        guidance=GuidanceConfig(stale_after_s=1.0 * speed, hold_after_s=2.0 * speed),
         record_path=tmp_path / "rec.csv",
     )
     runner = MissionRunner(vehicle, circle_at(0.5), config)

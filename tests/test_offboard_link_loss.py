@@ -265,3 +265,23 @@ def test_a_suspended_loop_resumes_on_mission_time_without_the_gap():
     assert seq.times == pytest.approx([0.1, 0.3])  # the 10 s gap is not mission time
     with pytest.raises(RuntimeError, match="not suspended"):
         loop.resume_after_suspend(11.0, snap(11.0))
+
+
+def test_timing_at_sim_speed_scales_every_wall_clock_limit():
+    """At 3x real time the 1 Hz wall-clock heartbeat is one per 3 s of the vehicle clock:
+    the link-loss limit (3.5 s at 1x) becomes 10.5 s, as the offboard pre-stream and the stall
+    limits do; unscaled, one late heartbeat declared the link lost mid-flight (test_fly_mavlink
+    failed 3 of 7 runs at load 2-5 so)."""
+    from gcs.offboard.runner_config import timing_at_sim_speed
+
+    cfg = RunnerConfig(**timing_at_sim_speed(3.0, stall_s=1.0))
+    assert cfg.link_lost_after_s == pytest.approx(10.5)
+    assert cfg.offboard_stream_s == pytest.approx(4.5)
+    assert cfg.offboard_timeout_s == pytest.approx(18.0)
+    assert cfg.watchdog_margin_s == pytest.approx(3.0)
+    assert (cfg.guidance.stale_after_s, cfg.guidance.hold_after_s) == pytest.approx((3.0, 6.0))
+    at_1x = RunnerConfig(**timing_at_sim_speed(1.0, stall_s=None))
+    assert at_1x.link_lost_after_s == RunnerConfig().link_lost_after_s
+    assert at_1x.watchdog_margin_s == RunnerConfig().watchdog_margin_s
+    with pytest.raises(ValueError, match="speed"):
+        timing_at_sim_speed(0.0)

@@ -19,9 +19,9 @@ os.environ.setdefault("MAVLINK20", "1")
 from bench.signing_bench import Attacker, udp_ports_of  # noqa: E402
 from common.mavlink_signing import create_key_file  # noqa: E402
 from gcs.mission.model import Mission  # noqa: E402
-from gcs.offboard.guidance.guidance_loop import GuidanceConfig  # noqa: E402
 from gcs.offboard.mavsdk_vehicle import MavsdkVehicle, RealClock  # noqa: E402
 from gcs.offboard.runner import MissionRunner, RunnerConfig  # noqa: E402
+from gcs.offboard.runner_config import timing_at_sim_speed  # noqa: E402
 from gcs.offboard.signing_proxy import start_signing_link  # noqa: E402
 from gcs.sim_launcher import SimProcess  # noqa: E402
 
@@ -43,12 +43,9 @@ def example_at(speed: float) -> Mission:
 def runner_config(tmp_path: Path, speed: float) -> RunnerConfig:
     """As tests/test_fly_mavlink.py ``config(relaxed=True)`` (shared 2-core machine)."""
     return RunnerConfig(
+        **timing_at_sim_speed(speed, stall_s=1.0),
         record_path=tmp_path / "rec.csv",
-        offboard_stream_s=1.5 * speed,
-        offboard_timeout_s=8.0 * speed,
         connect_timeout_s=10.0,
-        watchdog_margin_s=1.0 * speed,
-        guidance=GuidanceConfig(stale_after_s=1.0 * speed, hold_after_s=2.0 * speed),
     )
 
 

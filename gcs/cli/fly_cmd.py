@@ -43,7 +43,7 @@ from gcs.cli.output import (
 )
 from gcs.logs.tlog import TlogWriter
 from gcs.offboard.guidance.guards import SafetyLimits
-from gcs.offboard.guidance.guidance_loop import GuidanceConfig, YawPolicy
+from gcs.offboard.guidance.guidance_loop import YawPolicy
 from gcs.offboard.link_budget import (
     ATTITUDE_RATE_SETPOINT_MESSAGE,
     frame_bytes,
@@ -57,6 +57,7 @@ from gcs.offboard.runner import (
     RunnerStatus,
     limits_from_mission,
 )
+from gcs.offboard.runner_config import timing_at_sim_speed
 from gcs.offboard.signing_proxy import (
     SigningProxy,
     add_signing_argument,
@@ -447,18 +448,12 @@ async def _fly(args: argparse.Namespace, controller: Any) -> dict[str, Any]:
                 sys.stderr.write(f"\r\x1b[K{st.phase.value}: {st.message}\n")
         progress.update(st.mission_progress or 0.0, _progress_line(st))
 
-    # The simulator's link timers (offboard stream, heartbeats) run on wall clock: stream the
-    # initial setpoint for 1.5 wall-clock seconds whatever the simulation speed.
-    # Process stalls are wall-clock time too: at K x real time keep the watchdog margin and the
-    # stale-telemetry limits at their wall-clock values (0.5 s, 0.5 s / 1 s).
+    # The simulator's link timers and process stalls run on the wall clock: at K x real time
+    # every such limit is K x its wall-clock value (timing_at_sim_speed).
     k = args.sim_speed if args.sim else 1.0
-    stream_s = 1.5 * k
     config = RunnerConfig(
+        **timing_at_sim_speed(k),
         rate_hz=rate,
-        watchdog_margin_s=0.5 * k,
-        guidance=GuidanceConfig(stale_after_s=0.5 * k, hold_after_s=1.0 * k),
-        offboard_stream_s=stream_s,
-        offboard_timeout_s=max(6.0, 4.0 * stream_s),
         controller=controller,
         yaw_policy=YawPolicy(args.yaw),
         record_path=args.record,

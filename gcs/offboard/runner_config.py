@@ -95,3 +95,30 @@ class RunnerConfig:
             raise ValueError(
                 f"RunnerConfig.link_wait_s must be > 0 or None, got {self.link_wait_s}"
             )
+
+
+def timing_at_sim_speed(speed: float, stall_s: float | None = 0.5) -> dict[str, Any]:
+    """RunnerConfig keyword arguments for a simulator run at ``speed`` x real time
+    (``python -m sim_bridge --speed K``, a vehicle clock ``RealClock(speed=K)``).
+
+    The vehicle clock then runs K times faster than the wall clock, but the simulator's
+    heartbeat, offboard-loss and link timers run on the wall clock (docs/testing.md, "Simulated
+    time over MAVLink"), and so do the process stalls a loaded machine causes. So every time
+    that stands for one of those is K x its wall-clock value: the offboard pre-stream (1.5 s)
+    and its timeout (6 s), ``link_lost_after_s`` (3.5 heartbeat periods: unscaled, at 3x it is
+    little more than one period, and one late heartbeat declared the link lost mid-flight),
+    and, unless ``stall_s`` is None, the watchdog margin and the stale/hold telemetry limits
+    (``stall_s`` / ``stall_s`` / 2 x ``stall_s`` of wall clock; the defaults are 0.5 / 0.5 /
+    1 s). Pass the result as ``RunnerConfig(**timing_at_sim_speed(k), ...)``."""
+    if not (math.isfinite(speed) and speed > 0.0):
+        raise ValueError(f"speed must be > 0, got {speed}")
+    timing: dict[str, Any] = {
+        "offboard_stream_s": 1.5 * speed,
+        "offboard_timeout_s": 6.0 * speed,
+        "link_lost_after_s": DEFAULT_LINK_LOST_AFTER_S * speed,
+    }
+    if stall_s is not None:
+        timing["watchdog_margin_s"] = stall_s * speed
+        timing["guidance"] = GuidanceConfig(stale_after_s=stall_s * speed,
+                                            hold_after_s=2.0 * stall_s * speed)
+    return timing
