@@ -80,10 +80,11 @@ def short_line() -> Mission:
 def config(tmp_path, speed: float = SPEED, relaxed: bool = True, **kw) -> RunnerConfig:
     """Runner settings for a simulator at `speed` x real time.
 
-    The simulator's link timers run on wall clock, so the offboard pre-stream, its timeout and
-    the heartbeat link-loss limit are scaled (``timing_at_sim_speed``). With `relaxed`, the stall-sensitive thresholds (watchdog margin, stale telemetry) get 1 s / 1 s
-    / 2 s of *wall-clock* time: this shared 2-core machine stalls processes for 0.5 s under
-    load, and only the watchdog test (real time, defaults) is about those thresholds.
+    The simulator's link timers run on wall clock, so the offboard pre-stream, its timeout
+    and the heartbeat link-loss limit are scaled (``timing_at_sim_speed``). With `relaxed`,
+    the stall-sensitive thresholds (watchdog margin, stale telemetry) get 1 s / 1 s / 2 s of
+    *wall-clock* time: this shared 2-core machine stalls processes for 0.5 s under load, and
+    only the watchdog test (real time, defaults) is about those thresholds.
     """
     return RunnerConfig(
         **{**timing_at_sim_speed(speed, stall_s=1.0 if relaxed else None), **kw},

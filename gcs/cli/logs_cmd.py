@@ -171,12 +171,15 @@ async def _with_vehicle(args: argparse.Namespace, call: Any) -> Any:
             await vehicle.connect(timeout_s=args.timeout)
         except VehicleError as e:
             raise _Problem("--connect", e.reason, EXIT_FAILED) from None
+        logs = VehicleLogs(vehicle.system)
         try:
-            return await call(VehicleLogs(vehicle.system))
+            return await call(logs)
         except VehicleLogError as e:
             code = EXIT_BAD_INPUT if "has no log" in str(e) else EXIT_FAILED
             raise _Problem("id" if code == EXIT_BAD_INPUT else "--connect", str(e),
                            code) from None
+        finally:
+            logs.close()
     finally:
         await vehicle.close()
         if proxy is not None:

@@ -26,6 +26,8 @@ from typing import Any
 from mavsdk.asyncio.plugins.log_files import LogFilesAsync
 from mavsdk.plugins.log_files import LogFilesError, LogFilesResult
 
+from gcs.offboard.mavsdk_lifetime import destroy_plugins
+
 
 class VehicleLogError(Exception):
     """Listing or downloading the vehicle's logs failed; the text says why."""
@@ -52,6 +54,11 @@ class VehicleLogs:
             raise VehicleLogError("not connected to a vehicle")
         self._plugin = LogFilesAsync(system)
         self._lock = asyncio.Lock()
+
+    def close(self) -> None:
+        """Destroy the MAVSDK plugin (idempotent); call it on the event loop's thread before
+        the system's Mavsdk is destroyed (gcs.offboard.mavsdk_lifetime)."""
+        destroy_plugins(self._plugin)
 
     async def entries(self, timeout_s: float = 30.0) -> list[VehicleLog]:
         """The vehicle's logs (empty when it has none)."""

@@ -20,6 +20,7 @@ from mavsdk.plugins.mavlink_direct import MavlinkDirectError, MavlinkMessage
 from pymavlink.dialects.v20 import common as mavlink2
 
 from gcs.offboard.link_budget import LinkPlan, TxbufBackoff
+from gcs.offboard.mavsdk_lifetime import plugin_scope
 
 log = logging.getLogger(__name__)
 
@@ -84,8 +85,13 @@ async def apply_stream_plan(
     """
     if attempts < 1:
         raise ValueError(f"attempts must be >= 1, got {attempts}")
-    direct = MavlinkDirectAsync(system)
-    target = (await system.get_system_id(), target_component)
+    with plugin_scope(MavlinkDirectAsync(system)) as direct:
+        return await _set_intervals(direct, (await system.get_system_id(), target_component),
+                                    plan, attempts)
+
+
+async def _set_intervals(direct: MavlinkDirectAsync, target: tuple[int, int], plan: LinkPlan,
+                         attempts: int) -> list[IntervalResult]:
     results = []
     for stream in plan.streams:
         if stream.message in RADIO_INJECTED or stream.message == "HEARTBEAT":
@@ -127,9 +133,9 @@ async def follow_radio_status(
 ) -> None:
     """Feed each RADIO_STATUS of `radio` (from `radio_system`) into `backoff`; runs until
     cancelled. on_status gets the decoded fields (rssi, remrssi, txbuf, noise, ...)."""
-    direct = MavlinkDirectAsync(radio)
-    async for msg in direct.subscribe_message("RADIO_STATUS"):
-        fields = json.loads(msg.fields_json)
-        backoff.on_radio_status(int(fields["txbuf"]), clock())
-        if on_status is not None:
-            on_status(fields)
+    with plugin_scope(MavlinkDirectAsync(radio)) as direct:
+        async for msg in direct.subscribe_message("RADIO_STATUS"):
+            fields = json.loads(msg.fields_json)
+            backoff.on_radio_status(int(fields["txbuf"]), clock())
+            if on_status is not None:
+                on_status(fields)

@@ -60,7 +60,7 @@ from contract.telemetry import (
     link_lost_refusal,
 )
 from gcs.offboard.guidance.range_scan import RangeScan
-from gcs.offboard.mavsdk_lifetime import destroy_mavsdk
+from gcs.offboard.mavsdk_lifetime import destroy_mavsdk, destroy_plugins
 from gcs.offboard.radio_status import radio_status_messages
 from gcs.offboard.range_mavsdk import MavsdkRangeReader
 from gcs.offboard.snapshot_parts import gps_from_fields, radio_from_fields, snapshot_from_parts
@@ -308,11 +308,14 @@ class MavsdkVehicle:
         for t in tasks:
             with contextlib.suppress(asyncio.CancelledError, Exception):
                 await t
+        # Plugins first, here on the loop thread, while they and their system are alive
+        # (gcs.offboard.mavsdk_lifetime), then the instance; only then are they dropped.
+        destroy_plugins(self._action, self._offboard, self._telemetry, self._direct)
         mavsdk, self._mavsdk = self._mavsdk, None
-        self._action = self._offboard = self._telemetry = self._direct = None
-        self._system = None
         if mavsdk is not None:
             destroy_mavsdk(mavsdk)
+        self._action = self._offboard = self._telemetry = self._direct = None
+        self._system = None
         self._state["connected"] = False
 
     async def __aenter__(self) -> MavsdkVehicle:

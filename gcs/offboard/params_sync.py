@@ -19,7 +19,7 @@ from mavsdk.asyncio.plugins.telemetry import TelemetryAsync
 from mavsdk.plugins.param import ParamError as MavsdkParamError
 
 from airframe.params import ParamDiff, ParamSet, ParamType, diff_params, values_equal
-from gcs.offboard.mavsdk_lifetime import destroy_mavsdk
+from gcs.offboard.mavsdk_lifetime import destroy_mavsdk, plugin_scope
 
 log = logging.getLogger(__name__)
 
@@ -65,7 +65,8 @@ async def connect(url: str, timeout_s: float = 10.0) -> Link:
 async def download(link: Link) -> ParamSet:
     """All parameters the vehicle reports, as it reports them (types kept, no range checks)."""
     try:
-        allp = await ParamAsync(link.system).get_all_params()
+        with plugin_scope(ParamAsync(link.system)) as param:
+            allp = await param.get_all_params()
     except MavsdkParamError as exc:
         raise ParamSyncError(f"parameter download failed: {exc.result.name}") from exc
     entries: list[tuple[str, float | int, ParamType]] = []
@@ -93,13 +94,14 @@ async def diff_live(link: Link, wanted: ParamSet, exclude: Iterable[str] = ()) -
 
 async def is_armed(link: Link, timeout_s: float = 3.0) -> bool:
     """The vehicle's armed flag from its heartbeat; ParamSyncError if none arrives in time."""
-    gen = TelemetryAsync(link.system).subscribe_armed()
-    try:
-        return bool(await asyncio.wait_for(anext(gen), timeout_s))
-    except TimeoutError as exc:
-        raise ParamSyncError(f"armed state not reported within {timeout_s:g} s") from exc
-    finally:
-        await gen.aclose()
+    with plugin_scope(TelemetryAsync(link.system)) as telemetry:
+        gen = telemetry.subscribe_armed()
+        try:
+            return bool(await asyncio.wait_for(anext(gen), timeout_s))
+        except TimeoutError as exc:
+            raise ParamSyncError(f"armed state not reported within {timeout_s:g} s") from exc
+        finally:
+            await gen.aclose()
 
 
 @dataclass
@@ -160,6 +162,34 @@ async def _read(param: ParamAsync, name: str, ptype: ParamType) -> float | int:
     return float(await param.get_param_float(name))
 
 
+async def _write_and_verify(param: ParamAsync, selected: ParamSet, report: UploadReport,
+                            progress: ProgressFn | None) -> None:
+    """Write ``report.planned`` (names into ``written`` or ``failed``), then read each
+    written one back (``verified`` or ``failed``)."""
+    total = len(report.planned)
+    for i, (name, _old, new) in enumerate(report.planned):
+        ptype = selected.type_of(name)
+        if progress is not None:
+            progress(i, total, name)
+        try:
+            await _write(param, name, new, ptype)
+        except MavsdkParamError as exc:
+            report.failed.append((name, f"write rejected: {exc.result.name}"))
+            continue
+        report.written.append(name)
+    for name in report.written:
+        ptype = selected.type_of(name)
+        try:
+            back = await _read(param, name, ptype)
+        except MavsdkParamError as exc:
+            report.failed.append((name, f"read-back failed: {exc.result.name}"))
+            continue
+        if values_equal(back, selected.get(name), ptype):
+            report.verified.append(name)
+        else:
+            report.failed.append((name, f"read back {back}, wanted {selected.get(name)}"))
+
+
 async def upload(
     link: Link,
     wanted: ParamSet,
@@ -191,29 +221,9 @@ async def upload(
     report.planned = [(n, vehicle.get(n), v) for n, v, _ in d.changed]
     if not apply:
         return report
-    param = ParamAsync(link.system)
     total = len(report.planned)
-    for i, (name, _old, new) in enumerate(report.planned):
-        ptype = selected.type_of(name)
-        if progress is not None:
-            progress(i, total, name)
-        try:
-            await _write(param, name, new, ptype)
-        except MavsdkParamError as exc:
-            report.failed.append((name, f"write rejected: {exc.result.name}"))
-            continue
-        report.written.append(name)
-    for name in report.written:
-        ptype = selected.type_of(name)
-        try:
-            back = await _read(param, name, ptype)
-        except MavsdkParamError as exc:
-            report.failed.append((name, f"read-back failed: {exc.result.name}"))
-            continue
-        if values_equal(back, selected.get(name), ptype):
-            report.verified.append(name)
-        else:
-            report.failed.append((name, f"read back {back}, wanted {selected.get(name)}"))
+    with plugin_scope(ParamAsync(link.system)) as param:
+        await _write_and_verify(param, selected, report, progress)
     if progress is not None:
         progress(total, total, "")
     log.info(

@@ -16,6 +16,7 @@ from typing import Any
 from mavsdk.asyncio.plugins.mavlink_direct import MavlinkDirectAsync
 
 from gcs.offboard.link_budget_mavsdk import SIK_SYSTEM_ID
+from gcs.offboard.mavsdk_lifetime import plugin_scope
 
 
 async def radio_status_messages(mavsdk: Any, poll_s: float = 2.0) -> AsyncIterator[Any]:
@@ -24,7 +25,7 @@ async def radio_status_messages(mavsdk: Any, poll_s: float = 2.0) -> AsyncIterat
         if mavsdk is not None:
             for system in await mavsdk.get_systems():
                 if await system.get_system_id() == SIK_SYSTEM_ID:
-                    async for msg in MavlinkDirectAsync(system).subscribe_message(
-                            "RADIO_STATUS"):
-                        yield msg
+                    with plugin_scope(MavlinkDirectAsync(system)) as direct:
+                        async for msg in direct.subscribe_message("RADIO_STATUS"):
+                            yield msg
         await asyncio.sleep(poll_s)

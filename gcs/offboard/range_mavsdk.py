@@ -26,6 +26,7 @@ from gcs.offboard.guidance.range_scan import (
     scan_from_distance_sensor,
     scan_from_obstacle_distance,
 )
+from gcs.offboard.mavsdk_lifetime import destroy_plugins
 
 log = logging.getLogger(__name__)
 
@@ -55,6 +56,7 @@ class MavsdkRangeReader:
         self.snapshot = snapshot
         self._scans: deque[RangeScan] = deque(maxlen=maxlen)
         self._tasks: list[asyncio.Task] = []
+        self._plugins: tuple[Any, ...] = ()
         self.received = {"DISTANCE_SENSOR": 0, "OBSTACLE_DISTANCE": 0}
 
     async def start(self) -> None:
@@ -64,6 +66,7 @@ class MavsdkRangeReader:
 
         tel = TelemetryAsync(self.system)
         direct = MavlinkDirectAsync(self.system)
+        self._plugins = (tel, direct)
         self._tasks = [
             asyncio.create_task(self._pump(tel.subscribe_distance_sensor, self._on_distance)),
             asyncio.create_task(self._pump(lambda: direct.subscribe_message("OBSTACLE_DISTANCE"),
@@ -71,13 +74,16 @@ class MavsdkRangeReader:
         ]
 
     async def close(self) -> None:
-        """Stop the subscriptions."""
+        """Stop the subscriptions and destroy the two plugins (on this, the loop's thread:
+        gcs.offboard.mavsdk_lifetime)."""
         for t in self._tasks:
             t.cancel()
         for t in self._tasks:
             with contextlib.suppress(asyncio.CancelledError, Exception):
                 await t
         self._tasks = []
+        plugins, self._plugins = self._plugins, ()
+        destroy_plugins(*plugins)
 
     async def _pump(self, gen: Callable[[], Any], handler: Callable[[Any], None]) -> None:
         async for item in gen():

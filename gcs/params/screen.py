@@ -66,6 +66,10 @@ class MavsdkParams:
 
         self.param = ParamAsync(system)
 
+    def close(self) -> None:
+        """Destroy the MAVSDK plugin on this (the loop's) thread: gcs.offboard.mavsdk_lifetime."""
+        self.param.destroy()
+
     async def read_all(self) -> ParamSet:
         from mavsdk.plugins.param import ParamError as MavsdkParamError
 
@@ -130,6 +134,8 @@ class ParamScreen:
         """The backend of the current system (rebuilt after a reconnect)."""
         system = self._system()
         if self._backend is None or self._backend[0] is not system:
+            if self._backend is not None and hasattr(self._backend[1], "close"):
+                self._backend[1].close()  # the former system's plugin
             self._backend = (system, self.backend_factory(system))
             self.values = None
         return self._backend[1]

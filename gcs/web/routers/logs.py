@@ -81,6 +81,8 @@ def _vehicle_logs(request: Request, flight: FlightService, command: str) -> Vehi
                                                    "landing (it shares the link)"})
     held = getattr(request.app.state, "vehicle_logs", None)
     if held is None or held[0] is not system:
+        if held is not None:
+            held[1].close()  # the former system's plugin, here on the loop thread
         held = (system, VehicleLogs(system))
         request.app.state.vehicle_logs = held
     return held[1]
