@@ -216,9 +216,22 @@ class MavPeer:
 @contextlib.asynccontextmanager
 async def mavsdk_at(url: str, timeout_s: float = 10.0) -> AsyncIterator[tuple]:
     """(mavsdk, system, connection handle): MAVSDK 4.x's documented start, a ground-station
-    ``Mavsdk`` with one connection to ``url`` and its first autopilot."""
+    ``Mavsdk`` with one connection to ``url`` and its first autopilot.
+
+    Tests create plugins inline (``await ActionAsync(system).arm()``), whose wrappers an
+    executor worker may still hold when the test is done; dropped there, a wrapper destroys
+    its C plugin on the worker thread, which must not overlap ``Mavsdk.destroy``
+    (gcs.offboard.mavsdk_lifetime: CI's pass 1 aborted so). So the MAVSDK calls of this
+    block run on an executor of its own, shut down (every worker joined, every work item
+    dropped) before the instance is destroyed."""
+    import asyncio
+    from concurrent.futures import ThreadPoolExecutor
+
     from mavsdk.asyncio import ComponentType, Configuration, Mavsdk
 
+    loop = asyncio.get_running_loop()
+    executor = ThreadPoolExecutor(thread_name_prefix="mavsdk-test")
+    loop.set_default_executor(executor)
     config = Configuration.create_with_component_type(ComponentType.GROUND_STATION)
     sdk = Mavsdk(config)
     try:
@@ -227,6 +240,11 @@ async def mavsdk_at(url: str, timeout_s: float = 10.0) -> AsyncIterator[tuple]:
         assert system is not None, f"no autopilot discovered at {url} in {timeout_s} s"
         yield sdk, system, handle
     finally:
+        # (a nested block set its own: the current default is shut down too)
+        current = getattr(loop, "_default_executor", None) or executor
+        for ex in {executor, current}:
+            ex.shutdown(wait=True)
+        loop.set_default_executor(ThreadPoolExecutor())
         destroy_mavsdk(sdk)
 
 

@@ -29,7 +29,7 @@ from airframe.params import (
     values_equal,
 )
 from gcs.cli.main import main
-from gcs.offboard.mavsdk_lifetime import destroy_mavsdk
+from gcs.offboard.mavsdk_lifetime import destroy_mavsdk, destroy_plugins
 from gcs.sim_launcher import SimProcess
 
 pytestmark = pytest.mark.mavlink
@@ -153,19 +153,20 @@ def test_upload_refused_while_armed(sim, tmp_path, capsys):
 
     async def arm():
         mavsdk, system = await _client(sim.client_url)
-        tel = TelemetryAsync(system)
+        tel, act = TelemetryAsync(system), ActionAsync(system)
         await _wait_armable(tel)
-        await ActionAsync(system).arm()
-        return mavsdk, system
+        await act.arm()
+        return mavsdk, tel, act
 
     loop = asyncio.new_event_loop()
     try:
-        mavsdk, system = loop.run_until_complete(arm())
+        mavsdk, tel, act = loop.run_until_complete(arm())
         code, up = gcs(capsys, "params", "upload", str(mod), "--connect", sim.url, "--apply")
         assert code == 2 and up["armed"] is True and "armed" in up["problems"][0]["msg"]
         code, d = gcs(capsys, "params", "diff", "custom_hexa", "--connect", sim.url)
         assert code == 0 and d["clean"], "nothing may be written while armed"
-        loop.run_until_complete(ActionAsync(system).disarm())
+        loop.run_until_complete(act.disarm())
+        destroy_plugins(tel, act)  # here, before the instance (gcs.offboard.mavsdk_lifetime)
         destroy_mavsdk(mavsdk)
     finally:
         loop.close()
@@ -176,8 +177,8 @@ def test_upload_refused_while_armed(sim, tmp_path, capsys):
 async def _velocity_step(url: str, step_m_s: float = 1.0, record_s: float = 3.0):
     """Take off, hover in offboard, command a north velocity step; (t, v_north) samples."""
     mavsdk, system = await _client(url)
+    tel, act, off = TelemetryAsync(system), ActionAsync(system), OffboardAsync(system)
     try:
-        tel, act, off = TelemetryAsync(system), ActionAsync(system), OffboardAsync(system)
         await tel.set_rate_position_velocity_ned(50.0)
         await _wait_armable(tel)
         await act.arm()
@@ -202,6 +203,7 @@ async def _velocity_step(url: str, step_m_s: float = 1.0, record_s: float = 3.0)
                 break
         return samples
     finally:
+        destroy_plugins(tel, act, off)
         destroy_mavsdk(mavsdk)
 
 
