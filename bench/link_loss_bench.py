@@ -22,8 +22,6 @@ import argparse
 import asyncio
 import contextlib
 import math
-import socket
-import subprocess
 import sys
 import tempfile
 import threading
@@ -34,14 +32,15 @@ from typing import Any
 from pymavlink.dialects.v20 import common as mavlink2
 
 from airframe.params import load_param_file
+from bench.radio_kit import SerialSimulator
 from gcs.mission.model import Mission
 from gcs.offboard.link_budget import DEFAULT_DOWNLINK, SIM_TRUTH_REQUEST, link_budget
 from gcs.offboard.link_budget_mavsdk import apply_stream_plan
 from gcs.offboard.mavsdk_vehicle import MavsdkVehicle
 from gcs.offboard.runner import LinkLostError, MissionRunner, RunnerConfig, RunnerPhase
 from gcs.offboard.vehicle import VehicleError
-from sim_bridge.radio import RadioEmulatorProcess
 from sim_bridge.radio_link import RadioLinkConfig
+from sim_bridge.radio_process import RadioEmulatorProcess
 
 PARAMS = Path(__file__).resolve().parents[1] / "firmware_params" / "custom_hexa.params"
 FAILSAFE_PARAMS = ("COM_OF_LOSS_T", "COM_OBL_RC_ACT", "COM_DL_LOSS_T", "NAV_DLL_ACT")
@@ -74,30 +73,6 @@ class VehicleSideTap:
         """Messages received in [t0, t1) [monotonic s]."""
         with self._lock:
             return [m for m in self.messages if t0 <= m[0] < t1]
-
-
-class _Simulator:
-    """`python -m sim_bridge --serial DEV:57600` as a child process."""
-
-    def __init__(self, device: str) -> None:
-        with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-            s.bind(("127.0.0.1", 0))
-            api_port = s.getsockname()[1]
-        self.proc = subprocess.Popen(
-            [sys.executable, "-m", "sim_bridge", "--serial", f"{device}:57600", "--no-gcs-port"]
-            + ["--api-port", str(api_port), "--log-level", "WARNING"],
-            stdout=subprocess.DEVNULL,
-        )
-
-    def __enter__(self) -> _Simulator:
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        self.proc.terminate()
-        try:
-            self.proc.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            self.proc.kill()
 
 
 def line_mission(length_m: float = 5.0, speed_m_s: float = 0.5) -> Mission:
@@ -265,7 +240,7 @@ def outage_flight(
         link_a, link_b = str(Path(tmp) / "ttyVehicle"), str(Path(tmp) / "ttyGcs")
         with (
             RadioEmulatorProcess(config, link_a, link_b, tap=VehicleSideTap) as emu,
-            _Simulator(link_a),
+            SerialSimulator(link_a),
         ):
             figures = asyncio.run(_fly(link_b, decision, outage_s, emu, emu.tap))
             counters = emu.counters()

@@ -12,8 +12,8 @@ from pathlib import Path
 
 import pytest
 
-from sim_bridge.radio import RadioEmulatorProcess
 from sim_bridge.radio_link import RadioLinkConfig
+from sim_bridge.radio_process import RadioEmulatorProcess
 
 pytestmark = [pytest.mark.mavlink, pytest.mark.slow, pytest.mark.realtime]  # bytes per wall second
 
@@ -29,7 +29,7 @@ CAPACITY_B_S = 5760.0
 
 def test_example_mission_over_a_lossy_radio_completes_on_the_path_within_the_budget():
     config = RadioLinkConfig(loss=0.05, latency_s=0.1, seed=1)
-    with RadioEmulatorProcess(config, tap=radio_bench._Tap) as emu:
+    with RadioEmulatorProcess(config, tap=radio_bench.ReceivedTap) as emu:
         r = radio_bench.mission_flight(
             emu, config, emu.tap, speed_m_s=0.5, rate_hz=10.0, share=SHARE
         )

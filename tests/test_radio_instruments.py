@@ -13,8 +13,8 @@ import pytest
 
 from gcs.offboard.mavsdk_vehicle import MavsdkVehicle
 from gcs.sim_launcher import free_udp_port
-from sim_bridge.radio import RadioEmulatorProcess
 from sim_bridge.radio_link import RadioLinkConfig
+from sim_bridge.radio_process import RadioEmulatorProcess
 
 pytestmark = pytest.mark.mavlink
 

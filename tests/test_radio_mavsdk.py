@@ -24,8 +24,8 @@ from gcs.offboard.link_budget import TxbufBackoff, link_budget
 from gcs.offboard.link_budget_mavsdk import apply_stream_plan, follow_radio_status, radio_system
 from gcs.offboard.mavsdk_lifetime import destroy_mavsdk
 from gcs.sim_launcher import free_udp_port
-from sim_bridge.radio import RadioEmulatorProcess
 from sim_bridge.radio_link import RadioLinkConfig
+from sim_bridge.radio_process import RadioEmulatorProcess
 
 pytestmark = [pytest.mark.mavlink, pytest.mark.realtime]  # the radio budget per wall second
 

@@ -53,6 +53,10 @@ the output holds the vehicle at the final point (eta_trav 0).
 
 Every segment change, re-acquisition, speed command, pause/resume, start hold and the
 completion is appended to :attr:`Sequencer.events` with its time.
+
+The config, event and output types live in :mod:`gcs.mission.sequencer_types`, the ramp in
+:mod:`gcs.mission.ramps`, the speed schedule in :mod:`gcs.mission.speed_schedule`; all are
+importable from here as before.
 """
 
 from __future__ import annotations
@@ -60,7 +64,6 @@ from __future__ import annotations
 import itertools
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
 from math import atan
 
 import numpy as np
@@ -76,115 +79,12 @@ from gcs.mission.geometry import (
     wrap_pi,
     xyz,
 )
-from gcs.mission.model import Mission, SpeedChange
+from gcs.mission.model import Mission
+from gcs.mission.ramps import smoothstep, smoothstep_rate
+from gcs.mission.sequencer_types import GuidanceOutput, SequencerConfig, SequencerEvent
+from gcs.mission.speed_schedule import SpeedScheduler
 
 TWO_OVER_PI = 2.0 / math.pi
-
-
-def smoothstep(tau: float) -> float:
-    """C1 ramp 3 tau^2 - 2 tau^3 on [0, 1] (0 before, 1 after)."""
-    if tau <= 0.0:
-        return 0.0
-    if tau >= 1.0:
-        return 1.0
-    return tau * tau * (3.0 - 2.0 * tau)
-
-
-def smoothstep_rate(tau: float) -> float:
-    """d/dtau of :func:`smoothstep`."""
-    if tau <= 0.0 or tau >= 1.0:
-        return 0.0
-    return 6.0 * tau * (1.0 - tau)
-
-
-@dataclass(frozen=True)
-class SequencerConfig:
-    """Tuning of the sequencer (see the module docstring for the rules).
-
-    ramp_time_s: eta_trav ramp after a hover [s] (0 = none); ramp_at_start: also ramp at the
-    mission start; pause_ramp_s: ramp of pause()/resume() [s]; auto_reacquire: re-acquire
-    when far from the active segment; reacquire_distance_m: that distance [m];
-    reacquire_hysteresis_m: how much closer the vehicle must come before the trigger re-arms
-    [m]; tie_tolerance_m: distances this close tie in the nearest-segment search [m].
-    """
-
-    ramp_time_s: float = 2.0
-    ramp_at_start: bool = True
-    pause_ramp_s: float = 1.0
-    auto_reacquire: bool = True
-    reacquire_distance_m: float = 1.5
-    reacquire_hysteresis_m: float = 0.5
-    tie_tolerance_m: float = 0.01
-
-    def __post_init__(self) -> None:
-        for name in ("ramp_time_s", "pause_ramp_s", "reacquire_hysteresis_m", "tie_tolerance_m"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value >= 0.0):
-                raise ValueError(f"SequencerConfig.{name} must be a finite number >= 0")
-        if not (math.isfinite(self.reacquire_distance_m) and self.reacquire_distance_m > 0.0):
-            raise ValueError("SequencerConfig.reacquire_distance_m must be a finite number > 0")
-        if self.reacquire_hysteresis_m >= self.reacquire_distance_m:
-            raise ValueError("SequencerConfig.reacquire_hysteresis_m must be below "
-                             "reacquire_distance_m")
-
-
-@dataclass(frozen=True, slots=True)
-class SequencerEvent:
-    """Something the sequencer did at ``t_s``: ``kind`` is one of "start", "segment"
-    (terminated, next one active), "back" (flying backwards onto the previous segment),
-    "reacquire", "hold_start", "complete", "speed", "pause", "resume"; ``segment_index`` is
-    the active segment afterwards; ``detail`` a human-readable note."""
-
-    t_s: float
-    kind: str
-    segment_index: int
-    detail: str = ""
-    from_index: int | None = None
-
-    def to_dict(self) -> dict:
-        """JSON form."""
-        return {"t_s": self.t_s, "kind": self.kind, "segment_index": self.segment_index,
-                "from_index": self.from_index, "detail": self.detail}
-
-
-@dataclass(slots=True)
-class GuidanceOutput:
-    """One guidance step.
-
-    vel_ned_m_s: commanded velocity V [m/s, NED]; x_star: reference (closest) point [m];
-    d_vec = x - x* [m]; tangent: unit path tangent in the segment's direction of travel
-    (zero on hovers and while holding); distance_m = |d_vec|; segment_index / segment_kind:
-    the active segment; segment_progress and mission_progress in 0..1 (mission progress is
-    weighted by nominal segment time); eta_trav (signed), eta_conv [m/s] and k_f [1/m] as
-    used; eta_trav_rate_m_s2: d(eta_trav)/dt from ramps (the field's time-variation,
-    for feed-forward); holding: held at the mission start (flying backwards) or at the end;
-    complete: the last segment has ended. Vectors are numpy arrays of shape (3,).
-    """
-
-    t_s: float
-    vel_ned_m_s: np.ndarray
-    x_star: np.ndarray
-    d_vec: np.ndarray
-    tangent: np.ndarray
-    distance_m: float
-    segment_index: int
-    segment_kind: str
-    segment_progress: float
-    mission_progress: float
-    eta_trav: float
-    eta_conv: float
-    k_f: float
-    eta_trav_rate_m_s2: float
-    holding: bool
-    complete: bool
-
-    def to_dict(self) -> dict:
-        """JSON-ready dict (lists for vectors)."""
-        out = {}
-        for name in self.__slots__:
-            value = getattr(self, name)
-            out[name] = value.tolist() if isinstance(value, np.ndarray) else value
-        return out
 
 
 class Sequencer:
@@ -612,37 +512,6 @@ class Sequencer:
             t, np.array(v), np.array(loc[0:3]), np.array(loc[7:10]), np.zeros(3), dist, i,
             self._segs[i].kind, seg_progress, mission_progress, 0.0, ec, kf, 0.0, True,
             self._complete)
-
-
-class SpeedScheduler:
-    """Applies a mission's ``speed_schedule`` (reactive coefficients) to a sequencer.
-
-    Call :meth:`apply` with the time since the mission start [s]; each change is applied
-    once, in order, when its time has come.
-    """
-
-    def __init__(self, schedule: Sequence[SpeedChange]):
-        self._changes = sorted(schedule, key=lambda c: c.t_s)
-        self._next = 0
-
-    @property
-    def pending(self) -> int:
-        """How many changes are still to come."""
-        return len(self._changes) - self._next
-
-    def apply(self, seq: Sequencer, t_since_start_s: float, t_s: float | None = None
-              ) -> list[SpeedChange]:
-        """Apply the changes due by ``t_since_start_s`` (time since the mission start [s]);
-        ``t_s`` is the same instant on the sequencer's clock (default: its latest step).
-        Returns the changes applied now."""
-        done: list[SpeedChange] = []
-        while self._next < len(self._changes) and (
-                self._changes[self._next].t_s <= t_since_start_s):
-            change = self._changes[self._next]
-            seq.set_speed(change.speed, change.ramp_s, t_s=t_s)
-            done.append(change)
-            self._next += 1
-        return done
 
 
 __all__ = ["GuidanceOutput", "Sequencer", "SequencerConfig", "SequencerEvent",
