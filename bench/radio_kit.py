@@ -9,7 +9,6 @@ tap=ReceivedTap)`) and counts the bytes where the emulator clocks them out; `mea
 
 from __future__ import annotations
 
-import socket
 import subprocess
 import sys
 import time
@@ -17,6 +16,8 @@ from collections import defaultdict
 from typing import Any
 
 from pymavlink.dialects.v20 import common as mavlink2
+
+from gcs.sim_launcher import free_udp_port
 
 
 def measure_frames(received: bytes, duration_s: float) -> dict[str, dict[str, float]]:
@@ -55,9 +56,7 @@ class SerialSimulator:
     """`python -m sim_bridge --serial DEV:57600` as a child process (UDP API port unused)."""
 
     def __init__(self, device: str):
-        with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-            s.bind(("127.0.0.1", 0))
-            api_port = s.getsockname()[1]
+        api_port = free_udp_port()  # unused, but it must not collide
         self.proc = subprocess.Popen(
             [sys.executable, "-m", "sim_bridge", "--serial", f"{device}:57600"]
             + ["--no-gcs-port", "--api-port", str(api_port), "--log-level", "WARNING"],

@@ -7,7 +7,6 @@ from a MAVLink flight. Times are simulated seconds.
 from __future__ import annotations
 
 import json
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -15,51 +14,10 @@ import pytest
 from gcs.mission.io import load_mission
 from gcs.mission.model import Mission
 from gcs.offboard.record import read_record
-from gcs.offboard.runner import MissionRunner, RunnerConfig, RunnerPhase, RunnerStatus
+from gcs.offboard.runner import MissionRunner, RunnerConfig
 from gcs.offboard.sim_vehicle import SimVehicle
 from sim_bridge.world import EstimateOffset, EstimationModel, World
-
-ROOT = Path(__file__).resolve().parents[1]
-EXAMPLE = ROOT / "examples" / "line-hover-circle-hover-line.json"
-
-
-def example_at(speed: float) -> Mission:
-    """The line-hover-circle-hover-line example with every travelling segment at `speed`."""
-    raw = json.loads(EXAMPLE.read_text())
-    raw["defaults"]["speed"] = speed
-    for seg in raw["segments"]:
-        if seg["type"] != "hover" and "speed" in seg:
-            seg["speed"] = speed
-    return Mission.model_validate(raw)
-
-
-def short_line() -> Mission:
-    return Mission.model_validate(
-        {
-            "name": "short line",
-            "defaults": {"speed": 0.5},
-            "segments": [{"type": "line", "start": [0, 0, -1.5], "end": [8, 0, -1.5]}],
-            "geofence": {"max_horizontal_m": 20, "max_altitude_m": 5},
-        }
-    )
-
-
-class Script:
-    """on_tick callback running actions at simulated times after path following began."""
-
-    def __init__(self, actions):
-        self.actions = sorted(actions, key=lambda a: a[0])
-        self.t_follow: float | None = None
-        self.log: list[RunnerStatus] = []
-
-    def __call__(self, st: RunnerStatus) -> None:
-        self.log.append(st)
-        if st.phase == RunnerPhase.FOLLOW and self.t_follow is None:
-            self.t_follow = st.t_s
-        if self.t_follow is None:
-            return
-        while self.actions and st.t_s - self.t_follow >= self.actions[0][0]:
-            self.actions.pop(0)[1](st)
+from tests.flight_kit import EXAMPLE, Script, example_at, short_line
 
 
 async def fly(mission, *, tmp_path, script=None, world=None, **cfg):

@@ -13,7 +13,6 @@ import subprocess
 import sys
 import threading
 import time
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -28,14 +27,13 @@ from gcs.offboard.mavsdk_vehicle import (
     RealClock,  # noqa: E402
 )
 from gcs.offboard.record import read_record  # noqa: E402
-from gcs.offboard.runner import MissionRunner, RunnerConfig, RunnerPhase  # noqa: E402
-from gcs.offboard.runner_config import timing_at_sim_speed  # noqa: E402
+from gcs.offboard.runner import MissionRunner  # noqa: E402
 from gcs.sim_launcher import SimProcess, free_udp_port  # noqa: E402
+from tests.flight_kit import EXAMPLE, ROOT, Script, example_at, short_line  # noqa: E402
+from tests.flight_kit import speed_scaled_config as config  # noqa: E402
 
 pytestmark = [pytest.mark.mavlink, pytest.mark.slow]
 
-ROOT = Path(__file__).resolve().parents[1]
-EXAMPLE = ROOT / "examples" / "line-hover-circle-hover-line.json"
 SPEED = 3.0  # simulated seconds per wall-clock second (the watchdog test runs at 1)
 HOLD_CUSTOM_MODE = (4 << 16) | (3 << 24)
 RTL_CUSTOM_MODE = (4 << 16) | (5 << 24)
@@ -55,60 +53,6 @@ LEAVES_FENCE = {
     ],
     "geofence": {"max_horizontal_m": 5.0, "max_altitude_m": 5.0},
 }
-
-
-def example_at(speed: float) -> Mission:
-    raw = json.loads(EXAMPLE.read_text())
-    raw["defaults"]["speed"] = speed
-    for seg in raw["segments"]:
-        if seg["type"] != "hover" and "speed" in seg:
-            seg["speed"] = speed
-    return Mission.model_validate(raw)
-
-
-def short_line() -> Mission:
-    return Mission.model_validate(
-        {
-            "name": "short line",
-            "defaults": {"speed": 0.5},
-            "segments": [{"type": "line", "start": [0, 0, -1.5], "end": [8, 0, -1.5]}],
-            "geofence": {"max_horizontal_m": 20, "max_altitude_m": 5},
-        }
-    )
-
-
-def config(tmp_path, speed: float = SPEED, relaxed: bool = True, **kw) -> RunnerConfig:
-    """Runner settings for a simulator at `speed` x real time.
-
-    The simulator's link timers run on wall clock, so the offboard pre-stream, its timeout
-    and the heartbeat link-loss limit are scaled (``timing_at_sim_speed``). With `relaxed`,
-    the stall-sensitive thresholds (watchdog margin, stale telemetry) get 1 s / 1 s / 2 s of
-    *wall-clock* time: this shared 2-core machine stalls processes for 0.5 s under load, and
-    only the watchdog test (real time, defaults) is about those thresholds.
-    """
-    return RunnerConfig(
-        **{**timing_at_sim_speed(speed, stall_s=1.0 if relaxed else None), **kw},
-        record_path=tmp_path / "rec.csv",
-        connect_timeout_s=10.0,
-    )
-
-
-class Script:
-    """on_tick callback running actions at simulated times after path following began."""
-
-    def __init__(self, actions):
-        self.actions = sorted(actions, key=lambda a: a[0])
-        self.t_follow: float | None = None
-
-    def __call__(self, st) -> None:
-        if st.phase == RunnerPhase.FOLLOW and self.t_follow is None:
-            self.t_follow = st.t_s
-        while (
-            self.t_follow is not None
-            and self.actions
-            and st.t_s - self.t_follow >= self.actions[0][0]
-        ):
-            self.actions.pop(0)[1](st)
 
 
 class Pilot:

@@ -7,7 +7,6 @@ from __future__ import annotations
 
 import copy
 import json
-import math
 from pathlib import Path
 
 import pytest
@@ -16,59 +15,11 @@ from fastapi.testclient import TestClient
 from gcs.cli.main import main
 from gcs.web.app import create_app
 from gcs.web.settings import WebSettings
+from tests.qgc_plan_kit import qgc_plan
 
 TOKEN = "test-token-0123456789abcdef"
 AUTH = {"Authorization": f"Bearer {TOKEN}"}
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
-HOME = (47.3977419, 8.5455938, 488.0)
-R_EARTH = 6_371_000.0
-
-
-def _north(lat0: float, metres: float) -> float:
-    return lat0 + math.degrees(metres / R_EARTH)
-
-
-def qgc_plan() -> dict:
-    """A QGroundControl 4.x file: takeoff, waypoints, loiter-time, speed change, loiter-turns,
-    land, a geofence circle and polygon, a rally point."""
-    lat0, lon0, alt0 = HOME
-    lat10 = _north(lat0, 10.0)
-    item = {"AMSLAltAboveTerrain": None, "Altitude": 5, "AltitudeMode": 1,
-            "autoContinue": True, "frame": 3, "type": "SimpleItem"}
-    items = [
-        {**item, "command": 22, "doJumpId": 1, "params": [0, 0, 0, None, 0, 0, 5]},
-        {**item, "command": 16, "doJumpId": 2, "params": [0, 0, 0, None, lat0, lon0, 5]},
-        {**item, "command": 16, "doJumpId": 3, "params": [0, 0, 0, None, lat10, lon0, 5]},
-        {**item, "command": 19, "doJumpId": 4, "params": [4, 0, 2, None, lat10, lon0, 5]},
-        {**item, "command": 178, "doJumpId": 5, "frame": 2,
-         "params": [1, 0.5, -1, 0, 0, 0, 0]},
-        {**item, "command": 18, "doJumpId": 6,
-         "params": [1.5, 0, -3, None, _north(lat0, 13.0), lon0, 5]},
-        {**item, "command": 21, "doJumpId": 7, "params": [0, 0, 0, None, lat0, lon0, 0]},
-    ]
-    d = math.degrees(30.0 / R_EARTH)
-    e = math.degrees(60.0 / (R_EARTH * math.cos(math.radians(lat0))))
-    return {
-        "fileType": "Plan",
-        "geoFence": {
-            "circles": [{"circle": {"center": [lat0, lon0], "radius": 40}, "inclusion": True,
-                         "version": 1}],
-            "polygons": [{"inclusion": True, "version": 1, "polygon": [
-                [lat0 - d, lon0 - e], [lat0 + d, lon0 - e], [lat0 + d, lon0 + e],
-                [lat0 - d, lon0 + e]]}],
-            "version": 2,
-        },
-        "groundStation": "QGroundControl",
-        "mission": {
-            "cruiseSpeed": 15, "firmwareType": 12, "globalPlanAltitudeMode": 1,
-            "hoverSpeed": 1.0, "items": items, "plannedHomePosition": [lat0, lon0, alt0],
-            "vehicleType": 2, "version": 2,
-        },
-        "rallyPoints": {"points": [[lat0, lon0, 10]], "version": 2},
-        "version": 1,
-    }
-
-
 @pytest.fixture
 def client(tmp_path: Path):
     settings = WebSettings(missions_dir=tmp_path / "missions", token=TOKEN,

@@ -15,18 +15,16 @@ from __future__ import annotations
 import asyncio
 import importlib.util
 import random
-import subprocess
-import sys
 import time
 from pathlib import Path
 
 import pytest
 from pymavlink.dialects.v20 import common as mavlink2
 
+from bench.radio_kit import SerialSimulator
 from contract.setpoints import VelocitySetpoint
 from contract.telemetry import LINK_LOST_AFTER_S
 from gcs.offboard.mavsdk_vehicle import MavsdkVehicle
-from gcs.sim_launcher import free_udp_port
 from sim_bridge.radio import RadioEmulator
 from sim_bridge.radio_link import RadioLinkConfig
 
@@ -52,19 +50,10 @@ def radio(tmp_path):
     link_a, link_b = tmp_path / "ttyVehicle", tmp_path / "ttyGcs"
     config = RadioLinkConfig(loss=0.05, latency_s=0.1, seed=11)
     emu = RadioEmulator(config, str(link_a), str(link_b)).start()
-    sim = subprocess.Popen(
-        [sys.executable, "-m", "sim_bridge", "--serial", f"{link_a}:57600", "--no-gcs-port"]
-        + ["--api-port", str(free_udp_port()), "--log-level", "WARNING"],
-        stdout=subprocess.DEVNULL,
-    )
     try:
-        yield emu, str(link_b)
+        with SerialSimulator(str(link_a)):
+            yield emu, str(link_b)
     finally:
-        sim.terminate()
-        try:
-            sim.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            sim.kill()
         emu.stop()
 
 

@@ -9,8 +9,6 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
-import subprocess
-import sys
 import time
 
 import pytest
@@ -20,10 +18,10 @@ from mavsdk.asyncio.plugins.offboard import OffboardAsync
 from mavsdk.asyncio.plugins.telemetry import TelemetryAsync
 from mavsdk.plugins.offboard import VelocityNedYaw
 
+from bench.radio_kit import SerialSimulator
 from gcs.offboard.link_budget import TxbufBackoff, link_budget
 from gcs.offboard.link_budget_mavsdk import apply_stream_plan, follow_radio_status, radio_system
 from gcs.offboard.mavsdk_lifetime import destroy_mavsdk
-from gcs.sim_launcher import free_udp_port
 from sim_bridge.radio_link import RadioLinkConfig
 from sim_bridge.radio_process import RadioEmulatorProcess
 
@@ -62,19 +60,10 @@ def radio_and_sim(request, tmp_path):
     link_a, link_b = tmp_path / "ttyVehicle", tmp_path / "ttyGcs"
     config = RadioLinkConfig(loss=loss, latency_s=0.1, seed=5)
     emu = RadioEmulatorProcess(config, str(link_a), str(link_b)).start()
-    sim = subprocess.Popen(
-        [sys.executable, "-m", "sim_bridge", "--serial", f"{link_a}:57600", "--no-gcs-port"]
-        + ["--api-port", str(free_udp_port()), "--log-level", "WARNING"],
-        stdout=subprocess.DEVNULL,
-    )
     try:
-        yield emu, str(link_b)
+        with SerialSimulator(str(link_a)):
+            yield emu, str(link_b)
     finally:
-        sim.terminate()
-        try:
-            sim.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            sim.kill()
         emu.stop()
 
 

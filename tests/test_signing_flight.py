@@ -11,42 +11,20 @@ import asyncio
 import json
 import os
 import re
-from pathlib import Path
 
 import pytest
 
 os.environ.setdefault("MAVLINK20", "1")
 from bench.signing_bench import Attacker, udp_ports_of  # noqa: E402
 from common.mavlink_signing import create_key_file  # noqa: E402
-from gcs.mission.model import Mission  # noqa: E402
 from gcs.offboard.mavsdk_vehicle import MavsdkVehicle, RealClock  # noqa: E402
-from gcs.offboard.runner import MissionRunner, RunnerConfig  # noqa: E402
-from gcs.offboard.runner_config import timing_at_sim_speed  # noqa: E402
+from gcs.offboard.runner import MissionRunner  # noqa: E402
 from gcs.offboard.signing_proxy import start_signing_link  # noqa: E402
 from gcs.sim_launcher import SimProcess  # noqa: E402
+from tests.flight_kit import example_at, speed_scaled_config  # noqa: E402
 
 pytestmark = [pytest.mark.mavlink, pytest.mark.slow]
 SPEED = 3.0
-ROOT = Path(__file__).resolve().parents[1]
-EXAMPLE = ROOT / "examples" / "line-hover-circle-hover-line.json"
-
-
-def example_at(speed: float) -> Mission:
-    raw = json.loads(EXAMPLE.read_text())
-    raw["defaults"]["speed"] = speed
-    for seg in raw["segments"]:
-        if seg["type"] != "hover" and "speed" in seg:
-            seg["speed"] = speed
-    return Mission.model_validate(raw)
-
-
-def runner_config(tmp_path: Path, speed: float) -> RunnerConfig:
-    """As tests/test_fly_mavlink.py ``config(relaxed=True)`` (shared 2-core machine)."""
-    return RunnerConfig(
-        **timing_at_sim_speed(speed, stall_s=1.0),
-        record_path=tmp_path / "rec.csv",
-        connect_timeout_s=10.0,
-    )
 
 
 def _sim_rejected(log: str) -> int:
@@ -70,7 +48,7 @@ async def test_signed_flight_completes_while_hostile_frames_are_dropped(tmp_path
         vehicle = MavsdkVehicle(url, clock=RealClock(speed=SPEED))
         attacker = Attacker(udp_ports_of(sim.proc.pid), sim.api_port)
         attacker.start()
-        runner = MissionRunner(vehicle, example_at(0.5), runner_config(tmp_path, SPEED))
+        runner = MissionRunner(vehicle, example_at(0.5), speed_scaled_config(tmp_path, SPEED))
         summary = await runner.run()
         await vehicle.close()
         attacker.finish()

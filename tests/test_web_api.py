@@ -17,6 +17,7 @@ from starlette.testclient import WebSocketDenialResponse
 from gcs.web.app import create_app
 from gcs.web.auth import WS_SUBPROTOCOL
 from gcs.web.settings import WebSettings
+from tests.qgc_plan_kit import HOME, qgc_plan
 
 TOKEN = "test-token-0123456789abcdef"
 AUTH = {"Authorization": f"Bearer {TOKEN}"}
@@ -135,49 +136,10 @@ def test_non_object_body_is_a_clear_422(client: TestClient):
 
 
 # -- QGroundControl .plan ---------------------------------------------------------------------
-HOME = (47.3977419, 8.5455938, 488.0)
-R_EARTH = 6_371_000.0
-
-
-def _north(lat0: float, metres: float) -> float:
-    return lat0 + math.degrees(metres / R_EARTH)
-
-
 def _qgc_plan() -> dict:
-    """A QGroundControl 4.x file shape: takeoff, waypoints, loiter-time, loiter-turns, land,
-    a geofence and a rally point (numbers chosen so the local positions are known)."""
-    lat0, lon0, alt0 = HOME
-    lat10 = _north(lat0, 10.0)
-    item = {"AMSLAltAboveTerrain": None, "Altitude": 5, "AltitudeMode": 1,
-            "autoContinue": True, "frame": 3, "type": "SimpleItem"}
-    items = [
-        {**item, "command": 22, "doJumpId": 1, "params": [0, 0, 0, None, 0, 0, 5]},
-        {**item, "command": 16, "doJumpId": 2, "params": [0, 0, 0, None, lat0, lon0, 5]},
-        {**item, "command": 16, "doJumpId": 3, "params": [0, 0, 0, None, lat10, lon0, 5]},
-        {**item, "command": 19, "doJumpId": 4, "params": [4, 0, 2, None, lat10, lon0, 5]},
-        {**item, "command": 178, "doJumpId": 5, "frame": 2,
-         "params": [1, 0.5, -1, 0, 0, 0, 0]},
-        {**item, "command": 18, "doJumpId": 6,
-         "params": [1.5, 0, -3, None, _north(lat0, 13.0), lon0, 5]},
-        {**item, "command": 21, "doJumpId": 7, "params": [0, 0, 0, None, lat0, lon0, 0]},
-    ]
-    return {
-        "fileType": "Plan",
-        "geoFence": {
-            "circles": [{"circle": {"center": [lat0, lon0], "radius": 40}, "inclusion": True,
-                         "version": 1}],
-            "polygons": [],
-            "version": 2,
-        },
-        "groundStation": "QGroundControl",
-        "mission": {
-            "cruiseSpeed": 15, "firmwareType": 12, "globalPlanAltitudeMode": 1,
-            "hoverSpeed": 5, "items": items, "plannedHomePosition": [lat0, lon0, alt0],
-            "vehicleType": 2, "version": 2,
-        },
-        "rallyPoints": {"points": [[lat0, lon0, 10]], "version": 2},
-        "version": 1,
-    }
+    """The .plan these API tests import (tests/test_web_fuzz.py and test_web_hostile.py too):
+    tests/qgc_plan_kit.py's, without the fence polygon, hoverSpeed 5."""
+    return qgc_plan(fence_polygon=False, hover_speed_m_s=5)
 
 
 def test_plan_import_of_a_qgc_file_gives_local_ned_about_home(client: TestClient):
