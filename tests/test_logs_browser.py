@@ -10,7 +10,9 @@ from pathlib import Path
 import pytest
 
 from gcs.logs.flights import FlightLogDir
-from tests.test_web_e2e import CHROMIUM, _launch, _serve
+from tests.browser_kit import CHROMIUM
+from tests.browser_kit import launch_chromium as _launch
+from tests.browser_kit import serve as _serve
 
 pytestmark = [
     pytest.mark.browser,

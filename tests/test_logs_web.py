@@ -120,8 +120,8 @@ def test_a_web_flight_is_recorded_and_its_logs_download(tmp_path):
     from pyulog import ULog
 
     from gcs.offboard.record import read_record
+    from tests.browser_kit import Server
     from tests.test_logs_flight import read_tlog
-    from tests.test_web_e2e import Server
 
     srv = Server(tmp_path / "missions", "--sim", "--flights", str(tmp_path / "flights"))
     try:

@@ -8,7 +8,10 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
-from test_web_e2e import CHROMIUM, Server, _launch, _serve
+
+from tests.browser_kit import CHROMIUM, Server
+from tests.browser_kit import launch_chromium as _launch
+from tests.browser_kit import serve as _serve
 
 pytestmark = [
     pytest.mark.browser,

@@ -15,17 +15,11 @@ from pathlib import Path
 import pytest
 
 from contract.geodetic import PX4_SITL_HOME_LAT_DEG, PX4_SITL_HOME_LON_DEG
+from tests.browser_kit import Server, needs_chromium, open_gcs_page, serve
 from tests.test_web_browser_map import save_screenshot, screenshot_dir
-from tests.test_web_e2e import CHROMIUM, Server, _launch
 from tests.web_tiles_fixture import make_tiles
 
-pytestmark = [
-    pytest.mark.browser,
-    pytest.mark.mavlink,
-    pytest.mark.slow,
-    pytest.mark.skipif(not Path(CHROMIUM).exists(), reason="Debian chromium not installed "
-                       "(make test runs scripts/system-deps.sh)"),
-]
+pytestmark = [pytest.mark.browser, pytest.mark.mavlink, pytest.mark.slow, needs_chromium]
 
 MISSION = {
     "schema": "streamline.mission/1", "name": "field hop",
@@ -40,13 +34,7 @@ MISSION = {
 def sim_server(tmp_path: Path):
     make_tiles(tmp_path / "tiles", PX4_SITL_HOME_LAT_DEG, PX4_SITL_HOME_LON_DEG,
                zooms=range(17, 21), half_size_m=60.0)
-    srv = Server(tmp_path / "missions", "--sim", "--tiles", str(tmp_path / "tiles"))
-    try:
-        yield srv
-    finally:
-        if srv.proc.poll() is None:
-            srv.proc.kill()
-            srv.proc.wait(10)
+    yield from serve(tmp_path, "--sim", "--tiles", str(tmp_path / "tiles"))
 
 
 def test_controls_instruments_summary_and_kill_in_chromium(sim_server: Server, tmp_path: Path):
@@ -59,15 +47,9 @@ def test_controls_instruments_summary_and_kill_in_chromium(sim_server: Server, t
     assert srv.http.post("/api/missions", json=MISSION).status_code in (200, 201)
     # A kill without its confirmation word is refused before anything is sent.
     assert srv.http.post("/api/vehicle/kill", json={}).status_code == 422
-    requests: list[str] = []
     with sync_playwright() as p:
-        ctx = _launch(p, tmp_path, {"width": 1366, "height": 900})
-        page = ctx.new_page()
-        errors: list[str] = []
-        page.on("pageerror", lambda e: errors.append(str(e)))
-        page.on("request", lambda r: requests.append(r.url))
-        page.goto(srv.url)
-        page.wait_for_function("() => window.gcs !== undefined")
+        opened = open_gcs_page(p, tmp_path, srv.url, {"width": 1366, "height": 900})
+        ctx, page, errors, requests = opened.ctx, opened.page, opened.errors, opened.requests
         page.wait_for_selector("#link-state[data-state='ok']", timeout=20_000)
         page.click("#tab-fly")
 

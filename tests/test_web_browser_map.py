@@ -16,7 +16,8 @@ from pathlib import Path
 import pytest
 
 from contract.geodetic import GeodeticOrigin, geodetic_to_ned, ned_to_geodetic
-from tests.test_web_e2e import CHROMIUM, Server, _launch
+from tests.browser_kit import CHROMIUM, Server
+from tests.browser_kit import launch_chromium as _launch
 from tests.web_tiles_fixture import make_tiles
 
 pytestmark = [

@@ -8,144 +8,25 @@ from __future__ import annotations
 
 import json
 import os
-import queue
-import re
-import shutil
 import signal
-import subprocess
-import sys
-import threading
-import time
 from pathlib import Path
 from urllib.parse import urlsplit
 
-import httpx
 import pytest
 
-CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"
-pytestmark = [
-    pytest.mark.browser,
-    pytest.mark.mavlink,
-    pytest.mark.slow,
-    pytest.mark.skipif(not Path(CHROMIUM).exists(), reason="Debian chromium not installed "
-                       "(make test runs scripts/system-deps.sh)"),
-]
-CHROME_ARGS = ["--no-sandbox", "--disable-gpu", "--disable-background-networking",
-               "--disable-component-update", "--disable-sync", "--no-first-run",
-               "--disable-default-apps", "--disable-extensions"]
+from tests.browser_kit import Server, alive, needs_chromium, open_gcs_page, serve
 
-
-class Server:
-    """`gcs serve --sim` as a child process; `url` carries the token."""
-
-    def __init__(self, missions: Path, *extra: str):
-        env = {**os.environ, "PYTHONUNBUFFERED": "1"}
-        self.proc = subprocess.Popen(
-            [sys.executable, "-m", "gcs.cli.main", "serve", "--port", "0",
-             "--missions", str(missions), *extra],
-            stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True, env=env,
-        )
-        try:
-            self.url = self._read_url(timeout_s=30.0)
-        except BaseException:
-            self.proc.kill()  # never leave a half-started server (and its simulator) behind
-            self.proc.wait(10)
-            raise
-        parts = urlsplit(self.url)
-        self.base = f"{parts.scheme}://{parts.netloc}"
-        self.token = parts.fragment.removeprefix("token=")
-        self.http = httpx.Client(base_url=self.base, timeout=10.0,
-                                 headers={"Authorization": f"Bearer {self.token}"})
-
-    def _read_url(self, timeout_s: float) -> str:
-        lines: queue.Queue[str] = queue.Queue()
-
-        def pump() -> None:
-            assert self.proc.stdout is not None
-            for line in self.proc.stdout:
-                lines.put(line)
-
-        threading.Thread(target=pump, daemon=True).start()
-        deadline = time.monotonic() + timeout_s
-        while time.monotonic() < deadline:
-            try:
-                line = lines.get(timeout=0.5)
-            except queue.Empty:
-                if self.proc.poll() is not None:
-                    break
-                continue
-            m = re.search(r"(http://\S+#token=\S+)", line)
-            if m:
-                return m.group(1)
-        raise AssertionError(f"gcs serve printed no URL (exit status {self.proc.poll()})")
-
-    def children(self) -> set[int]:
-        """Pids whose parent is the server (the simulator)."""
-        kids = set()
-        for entry in Path("/proc").iterdir():
-            if entry.name.isdigit():
-                try:
-                    stat = (entry / "stat").read_text()
-                except OSError:
-                    continue
-                ppid = int(stat.rsplit(")", 1)[1].split()[1])
-                if ppid == self.proc.pid:
-                    kids.add(int(entry.name))
-        return kids
-
-    def state(self) -> dict:
-        return self.http.get("/api/vehicle/state").json()
-
-    def wait_for(self, cond, timeout_s: float, what: str) -> dict:
-        deadline = time.monotonic() + timeout_s
-        frame = self.state()
-        while not cond(frame):
-            if time.monotonic() > deadline:
-                raise AssertionError(f"timed out waiting for {what}; last frame: "
-                                     f"{json.dumps(frame)[:800]}")
-            time.sleep(0.2)
-            frame = self.state()
-        return frame
-
-    def interrupt(self, timeout_s: float = 20.0) -> int:
-        self.http.close()
-        self.proc.send_signal(signal.SIGINT)
-        return self.proc.wait(timeout_s)
-
-
-def _alive(pid: int) -> bool:
-    try:
-        state = (Path("/proc") / str(pid) / "stat").read_text().rsplit(")", 1)[1].split()[0]
-    except OSError:
-        return False
-    return state != "Z"
-
-
-def _serve(tmp_path: Path, *extra: str):
-    srv = Server(tmp_path / "missions", *extra)
-    try:
-        yield srv
-    finally:
-        if srv.proc.poll() is None:
-            srv.proc.kill()
-            srv.proc.wait(10)
+pytestmark = [pytest.mark.browser, pytest.mark.mavlink, pytest.mark.slow, needs_chromium]
 
 
 @pytest.fixture
 def server(tmp_path: Path):
-    yield from _serve(tmp_path, "--sim")
+    yield from serve(tmp_path, "--sim")
 
 
 @pytest.fixture
 def editor_server(tmp_path: Path):
-    yield from _serve(tmp_path)
-
-
-def _launch(p, tmp_path: Path, viewport: dict):
-    return p.chromium.launch_persistent_context(
-        str(tmp_path / "chromium-profile"), executable_path=CHROMIUM, headless=True,
-        args=CHROME_ARGS, viewport=viewport,
-    )
+    yield from serve(tmp_path)
 
 
 def test_draw_save_fly_pause_resume_land_in_chromium(server: Server, tmp_path: Path):
@@ -162,17 +43,10 @@ def test_draw_save_fly_pause_resume_land_in_chromium(server: Server, tmp_path: P
     r = server.http.post("/api/vehicle/mission/pause")
     assert r.status_code == 409 and r.json()["detail"]["reason"] == "no mission is running"
 
-    requests: list[str] = []
-    sockets: list[str] = []
     with sync_playwright() as p:
-        ctx = _launch(p, tmp_path, {"width": 1366, "height": 800})
-        page = ctx.new_page()
-        errors: list[str] = []
-        page.on("pageerror", lambda e: errors.append(str(e)))
-        page.on("request", lambda r: requests.append(r.url))
-        page.on("websocket", lambda ws: sockets.append(ws.url))
-        page.goto(server.url)
-        page.wait_for_function("() => window.gcs !== undefined")
+        opened = open_gcs_page(p, tmp_path, server.url, {"width": 1366, "height": 800})
+        ctx, page, errors = opened.ctx, opened.page, opened.errors
+        requests, sockets = opened.requests, opened.sockets
         page.wait_for_selector("#link-state[data-state='ok']", timeout=20_000)
         assert "token=" not in page.url  # the token left the address bar
 
@@ -283,7 +157,7 @@ def test_draw_save_fly_pause_resume_land_in_chromium(server: Server, tmp_path: P
 
     # Ctrl-C: the server stops cleanly and takes the simulator with it.
     assert server.interrupt() == 0
-    assert not [pid for pid in sim_pids if _alive(pid)]
+    assert not [pid for pid in sim_pids if alive(pid)]
     print(f"\nscreenshots: {shots}")
 
 
@@ -324,15 +198,9 @@ def test_editor_tools_edits_undo_errors_import_in_chromium(editor_server: Server
     shots = tmp_path / "screenshots"
     shots.mkdir()
     srv = editor_server
-    requests: list[str] = []
     with sync_playwright() as p:
-        ctx = _launch(p, tmp_path, {"width": 1366, "height": 800})
-        page = ctx.new_page()
-        errors: list[str] = []
-        page.on("pageerror", lambda e: errors.append(str(e)))
-        page.on("request", lambda r: requests.append(r.url))
-        page.goto(srv.url)
-        page.wait_for_function("() => window.gcs !== undefined")
+        opened = open_gcs_page(p, tmp_path, srv.url, {"width": 1366, "height": 800})
+        ctx, page, errors, requests = opened.ctx, opened.page, opened.errors, opened.requests
 
         def screen(n: float, e: float) -> tuple[float, float]:
             return tuple(page.evaluate(f"window.gcs.map.worldToClient({n}, {e})"))
