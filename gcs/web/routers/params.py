@@ -13,6 +13,7 @@ fields' limits); parsing uploaded files runs off the event loop (gcs.params.scre
 from __future__ import annotations
 
 import asyncio
+from collections.abc import Awaitable
 from typing import Annotated, Any
 
 from fastapi import APIRouter, HTTPException, Request
@@ -101,30 +102,29 @@ def _http(exc: ScreenError, command: str) -> HTTPException:
     return HTTPException(exc.status, detail={"command": command, "reason": exc.reason})
 
 
+async def _screen_call(command: str, call: Awaitable[dict[str, Any]]) -> dict[str, Any]:
+    """Await one ParamScreen call; its ScreenError becomes the located HTTP error."""
+    try:
+        return await call
+    except ScreenError as exc:
+        raise _http(exc, command) from None
+
+
 @router.get("", responses=REFUSED, summary="Every vehicle parameter with its metadata")
 async def list_params(request: Request, flight: FlightDep, refresh: bool = True
                       ) -> dict[str, Any]:
-    try:
-        out = await get_screen(request, flight).listing(refresh=refresh)
-    except ScreenError as exc:
-        raise _http(exc, "param-list") from None
+    out = await _screen_call("param-list", get_screen(request, flight).listing(refresh=refresh))
     return {**out, "references": available_param_vehicles()}
 
 
 @router.post("/set", responses=REFUSED, summary="Write one parameter (refused while armed)")
 async def set_param(request: Request, flight: FlightDep, body: SetRequest) -> dict[str, Any]:
-    try:
-        return await get_screen(request, flight).set(body.name, body.value)
-    except ScreenError as exc:
-        raise _http(exc, "param-set") from None
+    return await _screen_call("param-set", get_screen(request, flight).set(body.name, body.value))
 
 
 @router.post("/diff", responses=REFUSED, summary="Compare an uploaded .params file")
 async def diff_file(request: Request, flight: FlightDep, body: FileRequest) -> dict[str, Any]:
-    try:
-        return await get_screen(request, flight).diff(body.text, body.name)
-    except ScreenError as exc:
-        raise _http(exc, "param-diff") from None
+    return await _screen_call("param-diff", get_screen(request, flight).diff(body.text, body.name))
 
 
 @router.post("/apply", responses=REFUSED,
@@ -134,10 +134,8 @@ async def apply_file(request: Request, flight: FlightDep, body: ApplyRequest
     if not body.confirm:
         raise unprocessable([("confirm", "set confirm: true to write the parameters")],
                             kind="param")
-    try:
-        return await get_screen(request, flight).apply(body.text, body.name, body.names)
-    except ScreenError as exc:
-        raise _http(exc, "param-apply") from None
+    screen = get_screen(request, flight)
+    return await _screen_call("param-apply", screen.apply(body.text, body.name, body.names))
 
 
 @router.post("/reference", responses=REFUSED,

@@ -46,6 +46,13 @@ def _sync(command: str, fn: Any) -> CommandResult:
         raise _refused(e) from None
 
 
+def _command(path: str, summary: str):
+    """Declare a token-guarded command endpoint answering CommandResult (409 refused, 503 no
+    vehicle)."""
+    return router.post(path, response_model=CommandResult, responses=REFUSED,
+                       dependencies=[TokenRequired], summary=summary)
+
+
 @router.get(
     "/state",
     dependencies=[TelemetryAccess],
@@ -55,21 +62,17 @@ def vehicle_state(flight: FlightDep) -> dict[str, Any]:
     return flight.telemetry()
 
 
-@router.post("/arm", response_model=CommandResult, responses=REFUSED,
-             dependencies=[TokenRequired], summary="Arm the motors")
+@_command("/arm", "Arm the motors")
 async def arm(flight: FlightDep) -> CommandResult:
     return await _run("arm", flight.arm())
 
 
-@router.post("/takeoff", response_model=CommandResult, responses=REFUSED,
-             dependencies=[TokenRequired], summary="Take off to an altitude above home")
+@_command("/takeoff", "Take off to an altitude above home")
 async def takeoff(flight: FlightDep, body: TakeoffRequest) -> CommandResult:
     return await _run("takeoff", flight.takeoff(body.altitude_m))
 
 
-@router.post("/mission/start", response_model=CommandResult, responses=REFUSED,
-             dependencies=[TokenRequired],
-             summary="Fly a stored or inline mission (arms and takes off if needed)")
+@_command("/mission/start", "Fly a stored or inline mission (arms and takes off if needed)")
 async def start_mission(
     flight: FlightDep, store: StoreDep, settings: SettingsDep, body: StartMissionRequest
 ) -> CommandResult:
@@ -123,52 +126,44 @@ def flown_mission(flight: FlightDep) -> dict[str, Any]:
             "mission": flight.flown_mission}
 
 
-@router.post("/mission/pause", response_model=CommandResult, responses=REFUSED,
-             dependencies=[TokenRequired], summary="Stop on the path and hold there")
+@_command("/mission/pause", "Stop on the path and hold there")
 def pause(flight: FlightDep) -> CommandResult:
     return _sync("pause", flight.pause)
 
 
-@router.post("/mission/resume", response_model=CommandResult, responses=REFUSED,
-             dependencies=[TokenRequired], summary="Continue after pause")
+@_command("/mission/resume", "Continue after pause")
 def resume(flight: FlightDep) -> CommandResult:
     return _sync("resume", flight.resume)
 
 
-@router.post("/mission/resume-after-link-loss", response_model=CommandResult, responses=REFUSED,
-             dependencies=[TokenRequired],
-             summary="After a link loss, once guidance says resumable: re-enter offboard and "
-                     "continue the mission from where the vehicle is")
+@_command("/mission/resume-after-link-loss",
+          "After a link loss, once guidance says resumable: re-enter offboard and "
+          "continue the mission from where the vehicle is")
 def resume_after_link_loss(flight: FlightDep) -> CommandResult:
     return _sync("resume-after-link-loss", flight.resume_after_link_loss)
 
 
-@router.post("/mission/reverse", response_model=CommandResult, responses=REFUSED,
-             dependencies=[TokenRequired], summary="Fly back along the path")
+@_command("/mission/reverse", "Fly back along the path")
 def reverse(flight: FlightDep) -> CommandResult:
     return _sync("reverse", flight.reverse)
 
 
-@router.post("/mission/speed", response_model=CommandResult, responses=REFUSED,
-             dependencies=[TokenRequired], summary="Set the travel speed along the path")
+@_command("/mission/speed", "Set the travel speed along the path")
 def set_speed(flight: FlightDep, body: SpeedRequest) -> CommandResult:
     return _sync("speed", lambda: flight.set_speed(body.speed_m_s))
 
 
-@router.post("/hold", response_model=CommandResult, responses=REFUSED,
-             dependencies=[TokenRequired], summary="Hold position (ends a running mission)")
+@_command("/hold", "Hold position (ends a running mission)")
 async def hold(flight: FlightDep) -> CommandResult:
     return await _run("hold", flight.hold())
 
 
-@router.post("/land", response_model=CommandResult, responses=REFUSED,
-             dependencies=[TokenRequired], summary="Land now (ends a running mission)")
+@_command("/land", "Land now (ends a running mission)")
 async def land(flight: FlightDep) -> CommandResult:
     return await _run("land", flight.land())
 
 
-@router.post("/rtl", response_model=CommandResult, responses=REFUSED,
-             dependencies=[TokenRequired], summary="Return to launch (ends a running mission)")
+@_command("/rtl", "Return to launch (ends a running mission)")
 async def rtl(flight: FlightDep) -> CommandResult:
     return await _run("rtl", flight.rtl())
 
@@ -182,8 +177,6 @@ class KillRequest(BaseModel):
     confirm: Literal["kill"]
 
 
-@router.post("/kill", response_model=CommandResult, responses=REFUSED,
-             dependencies=[TokenRequired],
-             summary="Flight termination: emergency disarm, the motors stop (in the air too)")
+@_command("/kill", "Flight termination: emergency disarm, the motors stop (in the air too)")
 async def kill(flight: FlightDep, body: KillRequest) -> CommandResult:
     return await _run("kill", flight.kill())
