@@ -62,35 +62,6 @@ def _schedule(plan: LinkPlan, skip: Iterable[str]) -> list[tuple[str, float]]:
     return [(s.message, s.rate_hz) for s in plan.streams if s.rate_hz > 0 and s.message not in skip]
 
 
-def _message_factory(name: str, sysid: int) -> Callable[[], bytes]:
-    """A packer producing one frame of `name` with every field non-zero."""
-    cls = getattr(mavlink2, f"MAVLink_{name.lower()}_message")
-    mav = mavlink2.MAVLink(None, srcSystem=sysid, srcComponent=1 if sysid == 1 else 190)
-    lengths = dict(zip(cls.ordered_fieldnames, cls.array_lengths, strict=True))
-    args = []
-    for field, ftype in zip(cls.fieldnames, cls.fieldtypes, strict=True):
-        base = ftype.replace("_t", "").replace("_mavlink_version", "")
-        n = lengths[field]
-        value = _FILL.get(base, 0x71)
-        if base == "char":
-            args.append(b"x" * max(n, 1))
-        elif n:
-            args.append([value] * n)
-        else:
-            args.append(value)
-
-    def pack() -> bytes:
-        frame = bytes(cls(*args).pack(mav))
-        mav.seq = (mav.seq + 1) % 256
-        return frame
-
-    return pack
-
-
-def _schedule(plan: LinkPlan, skip: Iterable[str]) -> list[tuple[str, float]]:
-    return [(s.message, s.rate_hz) for s in plan.streams if s.rate_hz > 0 and s.message not in skip]
-
-
 def model_traffic(
     duration_s: float = 60.0,
     loss: float = 0.0,

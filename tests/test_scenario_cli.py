@@ -11,24 +11,12 @@ import pytest
 from PIL import Image
 
 from gcs.cli.main import main
+from tests.hover_gust_scenario import hover_gust_scenario
 
-TINY = {
-    "schema": "streamline.scenario/1",
-    "name": "tiny-gust",
-    "title": "tiny gust",
-    "vehicle": "custom_hexa",
-    "mission": {"schema": "streamline.mission/1", "name": "hover",
-                "segments": [{"type": "hover", "position": [0, 0, -1.2], "duration_s": 4.0}]},
-    "world": {"wind": [{"type": "gust", "t_start_s": 6.5, "duration_s": 1.5,
-                        "amplitude_ned_m_s": [3.0, 0.0, 0.0]}],
-              "obstacles": [{"type": "cylinder", "name": "post", "center_ne_m": [-2.0, 0.0],
-                             "radius_m": 0.3, "height_m": 3.0}]},
-    "start_s": 6.0,
-    "end_s": 13.0,
-    "expect": {"collision": False, "completed": True, "max_deviation_m": {"min": 0.02}},
-    "controllers": {"velocity": {}, "trajectory": {}},
-    "plots": {"gif": True},
-}
+TINY = hover_gust_scenario(
+    "tiny-gust", title="tiny gust",
+    expect={"collision": False, "completed": True, "max_deviation_m": {"min": 0.02}},
+    plots={"gif": True})
 
 
 def write(tmp_path: Path, raw: dict, name: str = "tiny.json") -> Path:

@@ -7,21 +7,9 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-SCENARIO = {
-    "schema": "streamline.scenario/1",
-    "name": "tiny-hover-gust",
-    "vehicle": "custom_hexa",
-    "mission": {"schema": "streamline.mission/1", "name": "hover",
-                "segments": [{"type": "hover", "position": [0, 0, -1.2], "duration_s": 4.0}]},
-    "world": {"wind": [{"type": "gust", "t_start_s": 6.5, "duration_s": 1.5,
-                        "amplitude_ned_m_s": [3.0, 0.0, 0.0]}],
-              "obstacles": [{"type": "cylinder", "name": "post", "center_ne_m": [-2.0, 0.0],
-                             "radius_m": 0.3, "height_m": 3.0}],
-              "estimation": {"pos_noise_m": 0.01}},
-    "start_s": 6.0,
-    "end_s": 13.0,
-    "controllers": {"velocity": {}, "trajectory": {}},
-}
+from tests.hover_gust_scenario import hover_gust_scenario
+
+SCENARIO = hover_gust_scenario("tiny-hover-gust", pos_noise_m=0.01)
 
 SWEEP = {
     "schema": "streamline.sweep/1",

@@ -125,7 +125,9 @@ def _expectations(raw: dict[str, Any], where: str, allow_null: bool
     return out, problems
 
 
-def _read_json(path: Path, what: str) -> tuple[Any, list[Problem]]:
+def read_json_file(path: Path, what: str) -> tuple[Any, list[Problem]]:
+    """The parsed JSON at ``path``, or a problem located at ``what`` (unreadable, not JSON);
+    for the files a scenario or a sweep refers to."""
     try:
         return json.loads(path.read_text(encoding="utf-8")), []
     except OSError as exc:
@@ -157,7 +159,7 @@ def _world(raw: Any, base: Path) -> tuple[Any, dict[str, Any] | None, list[Probl
     if isinstance(raw, str):
         path = (base / raw) if not Path(raw).is_absolute() else Path(raw)
         where = f"world ({path})"
-        raw, problems = _read_json(path, where)
+        raw, problems = read_json_file(path, where)
         if problems:
             return None, None, problems
     try:

@@ -8,6 +8,7 @@ metres around the simulator's home (PX4 SITL's Zurich origin).
 from __future__ import annotations
 
 from bridge_fixtures import first_where, mavsdk_at
+from mavsdk.plugins.telemetry import FlightMode
 
 from contract.geodetic import geodetic_to_ned
 from sim_bridge.mavlink.config import PX4_SITL_HOME
@@ -29,6 +30,16 @@ async def truth_ned(telemetry) -> tuple[float, float, float]:
     g = await first(telemetry.subscribe_ground_truth(), timeout_s=5.0)
     return geodetic_to_ned(PX4_SITL_HOME, g.latitude_deg, g.longitude_deg,
                            g.absolute_altitude_m)
+
+
+async def take_off_to_hold(action, telemetry, altitude_m: float) -> None:
+    """Wait for health, arm and take off to ``altitude_m`` [m]; returns once the vehicle holds
+    there (flight mode HOLD, as PX4 enters after a take-off)."""
+    await first(telemetry.subscribe_health_all_ok(), bool, 20)
+    await action.set_takeoff_altitude(altitude_m)
+    await action.arm()
+    await action.takeoff()
+    await first(telemetry.subscribe_flight_mode(), lambda m: m == FlightMode.HOLD, 30)
 
 
 def result_name(err) -> str:

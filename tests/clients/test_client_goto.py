@@ -10,10 +10,9 @@ import asyncio
 import math
 import statistics
 
-from client_kit import connect, first, truth_ned
+from client_kit import connect, first, take_off_to_hold, truth_ned
 from mavsdk.asyncio.plugins.action import ActionAsync
 from mavsdk.asyncio.plugins.telemetry import TelemetryAsync
-from mavsdk.plugins.telemetry import FlightMode
 
 from airframe.params import load_vehicle_params
 from contract.geodetic import ned_to_geodetic
@@ -27,11 +26,7 @@ async def test_goto_location_flies_at_mpc_xy_cruise_and_holds_the_point(sim_fact
     sim = sim_factory(speed=SPEED)
     async with connect(sim.url) as (_sdk, system, _h):
         action, telemetry = ActionAsync(system), TelemetryAsync(system)
-        await first(telemetry.subscribe_health_all_ok(), bool, 20)
-        await action.set_takeoff_altitude(5.0)
-        await action.arm()
-        await action.takeoff()
-        await first(telemetry.subscribe_flight_mode(), lambda m: m == FlightMode.HOLD, 30)
+        await take_off_to_hold(action, telemetry, 5.0)
         await asyncio.sleep(2.0 / SPEED)
         target = (20.0, 0.0, -5.0)
         lat, lon, alt = ned_to_geodetic(PX4_SITL_HOME, *target)

@@ -10,7 +10,7 @@ from __future__ import annotations
 import asyncio
 import math
 
-from client_kit import connect, first
+from client_kit import connect, first, take_off_to_hold
 from mavsdk.asyncio.plugins.action import ActionAsync
 from mavsdk.asyncio.plugins.telemetry import TelemetryAsync
 from mavsdk.plugins.action import OrbitYawBehavior
@@ -26,11 +26,7 @@ async def test_do_orbit_circles_the_point_at_the_radius(sim_factory):
     sim = sim_factory(speed=SPEED)
     async with connect(sim.url) as (_sdk, system, _h):
         action, telemetry = ActionAsync(system), TelemetryAsync(system)
-        await first(telemetry.subscribe_health_all_ok(), bool, 20)
-        await action.set_takeoff_altitude(5.0)
-        await action.arm()
-        await action.takeoff()
-        await first(telemetry.subscribe_flight_mode(), lambda m: m == FlightMode.HOLD, 30)
+        await take_off_to_hold(action, telemetry, 5.0)
         center = (8.0, 0.0)
         lat, lon, alt = ned_to_geodetic(PX4_SITL_HOME, *center, -5.0)
         await action.do_orbit(6.0, 2.0, OrbitYawBehavior.HOLD_FRONT_TO_CIRCLE_CENTER, lat, lon,

@@ -99,18 +99,8 @@ def axis_values(v: Values) -> tuple[Any, ...]:
     return tuple(v.values)
 
 
-def _read(path: Path, where: str) -> tuple[Any, list[Problem]]:
-    try:
-        return json.loads(path.read_text(encoding="utf-8")), []
-    except OSError as exc:
-        return None, [Problem(where, f"cannot read {path}: {exc.strerror or exc}")]
-    except json.JSONDecodeError as exc:
-        return None, [Problem(where, f"{path}: not valid JSON at line {exc.lineno} column "
-                                     f"{exc.colno}: {exc.msg}")]
-
-
 def _base(spec: SweepFile, base: Path) -> tuple[dict[str, Any] | None, Path, list[Problem]]:
-    from gcs.scenario.loader import ScenarioError, load_scenario, scenario_dir
+    from gcs.scenario.loader import ScenarioError, load_scenario, read_json_file, scenario_dir
 
     p = Path(spec.scenario)
     candidates = [p if p.is_absolute() else base / p, scenario_dir() / f"{spec.scenario}.json"]
@@ -127,7 +117,7 @@ def _base(spec: SweepFile, base: Path) -> tuple[dict[str, Any] | None, Path, lis
     for key in ("mission", "world"):
         if isinstance(doc.get(key), str):
             ref = Path(doc[key])
-            doc[key], probs = _read(ref if ref.is_absolute() else path.parent / ref, key)
+            doc[key], probs = read_json_file(ref if ref.is_absolute() else path.parent / ref, key)
             if probs:
                 return None, path.parent, probs
     return doc, path.parent, []
