@@ -54,9 +54,10 @@ the output holds the vehicle at the final point (eta_trav 0).
 Every segment change, re-acquisition, speed command, pause/resume, start hold and the
 completion is appended to :attr:`Sequencer.events` with its time.
 
-The config, event and output types live in :mod:`gcs.mission.sequencer_types`, the ramp in
-:mod:`gcs.mission.ramps`, the speed schedule in :mod:`gcs.mission.speed_schedule`; all are
-importable from here as before.
+The eta_trav command and its ramps live in :mod:`gcs.mission.eta_trav_command`; the config,
+event and output types in :mod:`gcs.mission.sequencer_types`, the smoothstep in
+:mod:`gcs.mission.ramps`, the speed schedule in :mod:`gcs.mission.speed_schedule` (all
+importable from here as before).
 """
 
 from __future__ import annotations
@@ -68,6 +69,7 @@ from math import atan
 
 import numpy as np
 
+from gcs.mission.eta_trav_command import EtaTravCommand
 from gcs.mission.field import combine
 from gcs.mission.geometry import (
     TWO_PI,
@@ -119,18 +121,7 @@ class Sequencer:
         self._phi = 0.0
         self._psi_prev = 0.0
         self._hover_elapsed = 0.0
-        self._release_t: float | None = None
-        # eta_trav command: blend from _sp_from to _sp_to (None = planned) from _sp_t0.
-        self._sp_from = 0.0
-        self._sp_to: float | None = None
-        self._sp_t0 = -math.inf
-        self._sp_ramp = 0.0
-        # Pause factor: blend from _p_from to _p_to (0 or 1) from _p_t0.
-        self._paused = False
-        self._p_from = 1.0
-        self._p_to = 1.0
-        self._p_t0 = -math.inf
-        self._p_ramp = 0.0
+        self._cmd = EtaTravCommand(self.config.ramp_time_s, self.config.pause_ramp_s)
         self._armed = False
         self._reacquire_reason: str | None = None
         self._reacquire_over_m = (self.config.reacquire_distance_m if self.config.auto_reacquire
@@ -155,7 +146,7 @@ class Sequencer:
     @property
     def paused(self) -> bool:
         """True between pause() and resume()."""
-        return self._paused
+        return self._cmd.paused
 
     @property
     def holding_start(self) -> bool:
@@ -178,10 +169,7 @@ class Sequencer:
         if not (math.isfinite(ramp_s) and ramp_s >= 0.0):
             raise ValueError(f"ramp_s must be a finite number >= 0, got {ramp_s}")
         t = self._command_time(t_s)
-        self._sp_from = self._base(t)[0]
-        self._sp_to = None if eta_trav_m_s is None else float(eta_trav_m_s)
-        self._sp_t0 = t
-        self._sp_ramp = float(ramp_s)
+        self._cmd.set_speed(eta_trav_m_s, ramp_s, t, self._segs[self._i].eta_trav)
         target = "planned" if eta_trav_m_s is None else f"{eta_trav_m_s:g} m/s"
         self._event("speed", f"eta_trav -> {target} over {ramp_s:g} s", t_s=t)
 
@@ -189,7 +177,8 @@ class Sequencer:
         """Fly the other way at the same speed (negates the eta_trav command). From a hold
         (command 0) or on a hover with the planned speeds, fly backwards at the planned
         speed of the nearest travelling segment."""
-        base = self._sp_to if self._sp_to is not None else self._segs[self._i].eta_trav
+        sp_to = self._cmd.sp_to
+        base = sp_to if sp_to is not None else self._segs[self._i].eta_trav
         if base == 0.0:
             base = self._planned_travel_speed()
         self.set_speed(-base, ramp_s, t_s)
@@ -197,18 +186,18 @@ class Sequencer:
     def pause(self, ramp_s: float | None = None, t_s: float | None = None) -> None:
         """Bring eta_trav smoothly to 0 (hold on the path) over ``ramp_s`` (default the
         config's pause_ramp_s); hover timers stop."""
-        if not self._paused:
-            self._paused = True
+        if not self._cmd.paused:
+            self._cmd.paused = True
             t = self._command_time(t_s)
-            self._blend_pause(0.0, ramp_s, t)
+            self._cmd.blend_pause(0.0, ramp_s, t)
             self._event("pause", "", t_s=t)
 
     def resume(self, ramp_s: float | None = None, t_s: float | None = None) -> None:
         """Undo :meth:`pause`: eta_trav back to its command, smoothly."""
-        if self._paused:
-            self._paused = False
+        if self._cmd.paused:
+            self._cmd.paused = False
             t = self._command_time(t_s)
-            self._blend_pause(1.0, ramp_s, t)
+            self._cmd.blend_pause(1.0, ramp_s, t)
             self._event("resume", "", t_s=t)
 
     def request_reacquire(self, reason: str = "estimator reset") -> None:
@@ -232,7 +221,7 @@ class Sequencer:
         self._t = t
         if self._complete:
             return self._hold_output(self._end_hold, px, py, pz, t, 1.0, 1.0)
-        if self._segs[self._i].kind == "hover" and not self._paused:
+        if self._segs[self._i].kind == "hover" and not self._cmd.paused:
             self._hover_elapsed += dt
         if self._reacquire_reason is not None:
             reason, self._reacquire_reason = self._reacquire_reason, None
@@ -278,11 +267,7 @@ class Sequencer:
     def _begin(self, px: float, py: float, pz: float, t: float) -> None:
         self._started = True
         self._t = t
-        # Commands given before the first step start their blends now.
-        self._sp_t0 = max(self._sp_t0, t)
-        self._p_t0 = max(self._p_t0, t)
-        if self.config.ramp_at_start:
-            self._release_t = t
+        self._cmd.begin(t, self.config.ramp_at_start)
         self._enter(0, "fresh", px, py, pz)
         self._event("start", f"segment 0 ({self._segs[0].kind})")
 
@@ -295,71 +280,13 @@ class Sequencer:
                     return self._segs[i].eta_trav
         return 0.0
 
-    def _blend_pause(self, target: float, ramp_s: float | None, t: float) -> None:
-        if ramp_s is not None and not (math.isfinite(ramp_s) and ramp_s >= 0.0):
-            raise ValueError(f"ramp_s must be a finite number >= 0, got {ramp_s}")
-        self._p_from = self._pause_factor(t)[0]
-        self._p_to = target
-        self._p_t0 = t
-        self._p_ramp = self.config.pause_ramp_s if ramp_s is None else float(ramp_s)
-
-    def _pause_factor(self, t: float) -> tuple[float, float]:
-        if self._p_from == self._p_to:
-            return self._p_to, 0.0
-        ramp = self._p_ramp
-        if ramp <= 0.0 or t >= self._p_t0 + ramp:
-            self._p_from = self._p_to  # blend finished
-            return self._p_to, 0.0
-        tau = (t - self._p_t0) / ramp
-        span = self._p_to - self._p_from
-        return self._p_from + span * smoothstep(tau), span * smoothstep_rate(tau) / ramp
-
-    def _base(self, t: float) -> tuple[float, float]:
-        """(commanded eta_trav before ramps and pause, its time derivative)."""
-        target = self._segs[self._i].eta_trav if self._sp_to is None else self._sp_to
-        ramp = self._sp_ramp
-        if ramp <= 0.0:
-            return target, 0.0
-        if t >= self._sp_t0 + ramp:
-            self._sp_ramp = 0.0  # blend finished
-            return target, 0.0
-        tau = (t - self._sp_t0) / ramp
-        span = target - self._sp_from
-        return self._sp_from + span * smoothstep(tau), span * smoothstep_rate(tau) / ramp
-
-    def _direction(self, t: float) -> float:
-        """Sign of the eta_trav command, ignoring ramps and pause (+1 on planned hovers)."""
-        if self._sp_ramp <= 0.0 and self._sp_to is None:
-            return 1.0
-        b = self._base(t)[0]
-        if b > 0.0:
-            return 1.0
-        if b < 0.0:
-            return -1.0
-        return 1.0 if self._sp_to is None else 0.0
-
-    def _eta_trav(self, t: float) -> tuple[float, float]:
-        base, dbase = self._base(t)
-        if self._release_t is None and self._p_to == 1.0 and self._p_from == 1.0:
-            return base, dbase
-        ramp, dramp = 1.0, 0.0
-        if self._release_t is not None and self.config.ramp_time_s > 0.0:
-            tau = (t - self._release_t) / self.config.ramp_time_s
-            if tau >= 1.0:
-                self._release_t = None
-            else:
-                ramp = smoothstep(tau)
-                dramp = smoothstep_rate(tau) / self.config.ramp_time_s
-        p, dp = self._pause_factor(t)
-        return base * ramp * p, dbase * ramp * p + base * dramp * p + base * ramp * dp
-
     def _enter(self, index: int, how: str, px: float, py: float, pz: float) -> None:
         """Make segment ``index`` active; ``how`` is "forward", "backward" or "fresh"."""
         leaving_hover = self._segs[self._i].kind == "hover" and index != self._i
         self._i = index
         seg = self._segs[index]
         if leaving_hover:
-            self._release_t = self._t
+            self._cmd.release_t = self._t
         if seg.kind == "hover":
             self._hover_elapsed = 0.0
         elif seg.kind == "circle":
@@ -383,7 +310,7 @@ class Sequencer:
     def _advance(self, px: float, py: float, pz: float, t: float) -> tuple:
         """Apply termination / backward rules; returns the active segment's locate tuple."""
         n = len(self._segs)
-        direction = self._direction(t)
+        direction = self._cmd.direction(t, self._segs[self._i].eta_trav)
         if self._holding_start:
             if direction < 0.0:
                 return ()
@@ -394,7 +321,7 @@ class Sequencer:
             seg = self._segs[self._i]
             if seg.kind == "hover":
                 loc = seg.locate(px, py, pz)
-                if direction < 0.0 and not self._paused:
+                if direction < 0.0 and not self._cmd.paused:
                     if not self._go_back(px, py, pz):
                         return loc
                     continue
@@ -427,7 +354,7 @@ class Sequencer:
         if old + 1 >= len(self._segs):
             self._complete = True
             if self._segs[old].kind == "hover":
-                self._release_t = None
+                self._cmd.release_t = None
             self._event("complete", f"segment {old} ended; mission complete", old)
             return False
         self._enter(old + 1, "forward", px, py, pz)
@@ -487,7 +414,7 @@ class Sequencer:
         if seg.kind == "hover":
             et, det = 0.0, 0.0
         else:
-            et, det = self._eta_trav(t)
+            et, det = self._cmd.value(t, seg.eta_trav)
         xs, ys, zs, tx, ty, tz, _, dx, dy, dz, dist, _, _ = loc
         vx, vy, vz = combine(loc, ec, et, kf)
         sp = self._progress(seg, loc)
