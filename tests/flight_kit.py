@@ -21,6 +21,23 @@ ROOT = Path(__file__).resolve().parents[1]
 EXAMPLE = ROOT / "examples" / "line-hover-circle-hover-line.json"
 
 
+# A line and a 3 m circle that leave a 5 m geofence: refused before take-off (segment 1).
+LEAVES_FENCE = {
+    "name": "leaves the fence",
+    "segments": [
+        {"type": "line", "start": [0, 0, -1.5], "end": [3, 0, -1.5]},
+        {
+            "type": "circle",
+            "center": [3, 3, -1.5],
+            "radius": 3.0,
+            "turns": 1.0,
+            "start_bearing_deg": 180,
+        },
+    ],
+    "geofence": {"max_horizontal_m": 5.0, "max_altitude_m": 5.0},
+}
+
+
 def example_at(speed: float) -> Mission:
     """The line-hover-circle-hover-line example with every travelling segment at `speed` [m/s]."""
     raw = json.loads(EXAMPLE.read_text())

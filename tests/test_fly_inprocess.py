@@ -17,7 +17,7 @@ from gcs.offboard.record import read_record
 from gcs.offboard.runner import MissionRunner, RunnerConfig
 from gcs.offboard.sim_vehicle import SimVehicle
 from sim_bridge.world import EstimateOffset, EstimationModel, World
-from tests.flight_kit import EXAMPLE, Script, example_at, short_line
+from tests.flight_kit import EXAMPLE, LEAVES_FENCE, Script, example_at, short_line
 
 
 async def fly(mission, *, tmp_path, script=None, world=None, **cfg):
@@ -170,20 +170,7 @@ async def test_stale_telemetry_brakes_then_holds(tmp_path):
 
 
 async def test_geofence_leaving_mission_is_refused_before_takeoff(tmp_path):
-    raw = {
-        "name": "leaves the fence",
-        "segments": [
-            {"type": "line", "start": [0, 0, -1.5], "end": [3, 0, -1.5]},
-            {
-                "type": "circle",
-                "center": [3, 3, -1.5],
-                "radius": 3.0,
-                "turns": 1.0,
-                "start_bearing_deg": 180,
-            },
-        ],
-        "geofence": {"max_horizontal_m": 5.0, "max_altitude_m": 5.0},
-    }
+    raw = LEAVES_FENCE
     # Through the mission file: validation names the segment.
     path = tmp_path / "bad.json"
     path.write_text(json.dumps(raw))

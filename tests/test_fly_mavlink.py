@@ -29,7 +29,14 @@ from gcs.offboard.mavsdk_vehicle import (
 from gcs.offboard.record import read_record  # noqa: E402
 from gcs.offboard.runner import MissionRunner  # noqa: E402
 from gcs.sim_launcher import SimProcess, free_udp_port  # noqa: E402
-from tests.flight_kit import EXAMPLE, ROOT, Script, example_at, short_line  # noqa: E402
+from tests.flight_kit import (  # noqa: E402
+    EXAMPLE,
+    LEAVES_FENCE,
+    ROOT,
+    Script,
+    example_at,
+    short_line,
+)
 from tests.flight_kit import speed_scaled_config as config  # noqa: E402
 
 pytestmark = [pytest.mark.mavlink, pytest.mark.slow]
@@ -39,20 +46,6 @@ HOLD_CUSTOM_MODE = (4 << 16) | (3 << 24)
 RTL_CUSTOM_MODE = (4 << 16) | (5 << 24)
 
 
-LEAVES_FENCE = {
-    "name": "leaves the fence",
-    "segments": [
-        {"type": "line", "start": [0, 0, -1.5], "end": [3, 0, -1.5]},
-        {
-            "type": "circle",
-            "center": [3, 3, -1.5],
-            "radius": 3.0,
-            "turns": 1.0,
-            "start_bearing_deg": 180,
-        },
-    ],
-    "geofence": {"max_horizontal_m": 5.0, "max_altitude_m": 5.0},
-}
 
 
 class Pilot:
