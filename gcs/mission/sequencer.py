@@ -53,6 +53,11 @@ the output holds the vehicle at the final point (eta_trav 0).
 
 Every segment change, re-acquisition, speed command, pause/resume, start hold and the
 completion is appended to :attr:`Sequencer.events` with its time.
+
+The eta_trav command and its ramps live in :mod:`gcs.mission.eta_trav_command`; the config,
+event and output types in :mod:`gcs.mission.sequencer_types`, the smoothstep in
+:mod:`gcs.mission.ramps`, the speed schedule in :mod:`gcs.mission.speed_schedule` (all
+importable from here as before).
 """
 
 from __future__ import annotations
@@ -60,11 +65,11 @@ from __future__ import annotations
 import itertools
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
 from math import atan
 
 import numpy as np
 
+from gcs.mission.eta_trav_command import EtaTravCommand
 from gcs.mission.field import combine
 from gcs.mission.geometry import (
     TWO_PI,
@@ -76,115 +81,12 @@ from gcs.mission.geometry import (
     wrap_pi,
     xyz,
 )
-from gcs.mission.model import Mission, SpeedChange
+from gcs.mission.model import Mission
+from gcs.mission.ramps import smoothstep, smoothstep_rate
+from gcs.mission.sequencer_types import GuidanceOutput, SequencerConfig, SequencerEvent
+from gcs.mission.speed_schedule import SpeedScheduler
 
 TWO_OVER_PI = 2.0 / math.pi
-
-
-def smoothstep(tau: float) -> float:
-    """C1 ramp 3 tau^2 - 2 tau^3 on [0, 1] (0 before, 1 after)."""
-    if tau <= 0.0:
-        return 0.0
-    if tau >= 1.0:
-        return 1.0
-    return tau * tau * (3.0 - 2.0 * tau)
-
-
-def smoothstep_rate(tau: float) -> float:
-    """d/dtau of :func:`smoothstep`."""
-    if tau <= 0.0 or tau >= 1.0:
-        return 0.0
-    return 6.0 * tau * (1.0 - tau)
-
-
-@dataclass(frozen=True)
-class SequencerConfig:
-    """Tuning of the sequencer (see the module docstring for the rules).
-
-    ramp_time_s: eta_trav ramp after a hover [s] (0 = none); ramp_at_start: also ramp at the
-    mission start; pause_ramp_s: ramp of pause()/resume() [s]; auto_reacquire: re-acquire
-    when far from the active segment; reacquire_distance_m: that distance [m];
-    reacquire_hysteresis_m: how much closer the vehicle must come before the trigger re-arms
-    [m]; tie_tolerance_m: distances this close tie in the nearest-segment search [m].
-    """
-
-    ramp_time_s: float = 2.0
-    ramp_at_start: bool = True
-    pause_ramp_s: float = 1.0
-    auto_reacquire: bool = True
-    reacquire_distance_m: float = 1.5
-    reacquire_hysteresis_m: float = 0.5
-    tie_tolerance_m: float = 0.01
-
-    def __post_init__(self) -> None:
-        for name in ("ramp_time_s", "pause_ramp_s", "reacquire_hysteresis_m", "tie_tolerance_m"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and value >= 0.0):
-                raise ValueError(f"SequencerConfig.{name} must be a finite number >= 0")
-        if not (math.isfinite(self.reacquire_distance_m) and self.reacquire_distance_m > 0.0):
-            raise ValueError("SequencerConfig.reacquire_distance_m must be a finite number > 0")
-        if self.reacquire_hysteresis_m >= self.reacquire_distance_m:
-            raise ValueError("SequencerConfig.reacquire_hysteresis_m must be below "
-                             "reacquire_distance_m")
-
-
-@dataclass(frozen=True, slots=True)
-class SequencerEvent:
-    """Something the sequencer did at ``t_s``: ``kind`` is one of "start", "segment"
-    (terminated, next one active), "back" (flying backwards onto the previous segment),
-    "reacquire", "hold_start", "complete", "speed", "pause", "resume"; ``segment_index`` is
-    the active segment afterwards; ``detail`` a human-readable note."""
-
-    t_s: float
-    kind: str
-    segment_index: int
-    detail: str = ""
-    from_index: int | None = None
-
-    def to_dict(self) -> dict:
-        """JSON form."""
-        return {"t_s": self.t_s, "kind": self.kind, "segment_index": self.segment_index,
-                "from_index": self.from_index, "detail": self.detail}
-
-
-@dataclass(slots=True)
-class GuidanceOutput:
-    """One guidance step.
-
-    vel_ned_m_s: commanded velocity V [m/s, NED]; x_star: reference (closest) point [m];
-    d_vec = x - x* [m]; tangent: unit path tangent in the segment's direction of travel
-    (zero on hovers and while holding); distance_m = |d_vec|; segment_index / segment_kind:
-    the active segment; segment_progress and mission_progress in 0..1 (mission progress is
-    weighted by nominal segment time); eta_trav (signed), eta_conv [m/s] and k_f [1/m] as
-    used; eta_trav_rate_m_s2: d(eta_trav)/dt from ramps (the field's time-variation,
-    for feed-forward); holding: held at the mission start (flying backwards) or at the end;
-    complete: the last segment has ended. Vectors are numpy arrays of shape (3,).
-    """
-
-    t_s: float
-    vel_ned_m_s: np.ndarray
-    x_star: np.ndarray
-    d_vec: np.ndarray
-    tangent: np.ndarray
-    distance_m: float
-    segment_index: int
-    segment_kind: str
-    segment_progress: float
-    mission_progress: float
-    eta_trav: float
-    eta_conv: float
-    k_f: float
-    eta_trav_rate_m_s2: float
-    holding: bool
-    complete: bool
-
-    def to_dict(self) -> dict:
-        """JSON-ready dict (lists for vectors)."""
-        out = {}
-        for name in self.__slots__:
-            value = getattr(self, name)
-            out[name] = value.tolist() if isinstance(value, np.ndarray) else value
-        return out
 
 
 class Sequencer:
@@ -219,18 +121,7 @@ class Sequencer:
         self._phi = 0.0
         self._psi_prev = 0.0
         self._hover_elapsed = 0.0
-        self._release_t: float | None = None
-        # eta_trav command: blend from _sp_from to _sp_to (None = planned) from _sp_t0.
-        self._sp_from = 0.0
-        self._sp_to: float | None = None
-        self._sp_t0 = -math.inf
-        self._sp_ramp = 0.0
-        # Pause factor: blend from _p_from to _p_to (0 or 1) from _p_t0.
-        self._paused = False
-        self._p_from = 1.0
-        self._p_to = 1.0
-        self._p_t0 = -math.inf
-        self._p_ramp = 0.0
+        self._cmd = EtaTravCommand(self.config.ramp_time_s, self.config.pause_ramp_s)
         self._armed = False
         self._reacquire_reason: str | None = None
         self._reacquire_over_m = (self.config.reacquire_distance_m if self.config.auto_reacquire
@@ -255,7 +146,7 @@ class Sequencer:
     @property
     def paused(self) -> bool:
         """True between pause() and resume()."""
-        return self._paused
+        return self._cmd.paused
 
     @property
     def holding_start(self) -> bool:
@@ -278,10 +169,7 @@ class Sequencer:
         if not (math.isfinite(ramp_s) and ramp_s >= 0.0):
             raise ValueError(f"ramp_s must be a finite number >= 0, got {ramp_s}")
         t = self._command_time(t_s)
-        self._sp_from = self._base(t)[0]
-        self._sp_to = None if eta_trav_m_s is None else float(eta_trav_m_s)
-        self._sp_t0 = t
-        self._sp_ramp = float(ramp_s)
+        self._cmd.set_speed(eta_trav_m_s, ramp_s, t, self._segs[self._i].eta_trav)
         target = "planned" if eta_trav_m_s is None else f"{eta_trav_m_s:g} m/s"
         self._event("speed", f"eta_trav -> {target} over {ramp_s:g} s", t_s=t)
 
@@ -289,7 +177,8 @@ class Sequencer:
         """Fly the other way at the same speed (negates the eta_trav command). From a hold
         (command 0) or on a hover with the planned speeds, fly backwards at the planned
         speed of the nearest travelling segment."""
-        base = self._sp_to if self._sp_to is not None else self._segs[self._i].eta_trav
+        sp_to = self._cmd.sp_to
+        base = sp_to if sp_to is not None else self._segs[self._i].eta_trav
         if base == 0.0:
             base = self._planned_travel_speed()
         self.set_speed(-base, ramp_s, t_s)
@@ -297,18 +186,18 @@ class Sequencer:
     def pause(self, ramp_s: float | None = None, t_s: float | None = None) -> None:
         """Bring eta_trav smoothly to 0 (hold on the path) over ``ramp_s`` (default the
         config's pause_ramp_s); hover timers stop."""
-        if not self._paused:
-            self._paused = True
+        if not self._cmd.paused:
+            self._cmd.paused = True
             t = self._command_time(t_s)
-            self._blend_pause(0.0, ramp_s, t)
+            self._cmd.blend_pause(0.0, ramp_s, t)
             self._event("pause", "", t_s=t)
 
     def resume(self, ramp_s: float | None = None, t_s: float | None = None) -> None:
         """Undo :meth:`pause`: eta_trav back to its command, smoothly."""
-        if self._paused:
-            self._paused = False
+        if self._cmd.paused:
+            self._cmd.paused = False
             t = self._command_time(t_s)
-            self._blend_pause(1.0, ramp_s, t)
+            self._cmd.blend_pause(1.0, ramp_s, t)
             self._event("resume", "", t_s=t)
 
     def request_reacquire(self, reason: str = "estimator reset") -> None:
@@ -332,7 +221,7 @@ class Sequencer:
         self._t = t
         if self._complete:
             return self._hold_output(self._end_hold, px, py, pz, t, 1.0, 1.0)
-        if self._segs[self._i].kind == "hover" and not self._paused:
+        if self._segs[self._i].kind == "hover" and not self._cmd.paused:
             self._hover_elapsed += dt
         if self._reacquire_reason is not None:
             reason, self._reacquire_reason = self._reacquire_reason, None
@@ -378,11 +267,7 @@ class Sequencer:
     def _begin(self, px: float, py: float, pz: float, t: float) -> None:
         self._started = True
         self._t = t
-        # Commands given before the first step start their blends now.
-        self._sp_t0 = max(self._sp_t0, t)
-        self._p_t0 = max(self._p_t0, t)
-        if self.config.ramp_at_start:
-            self._release_t = t
+        self._cmd.begin(t, self.config.ramp_at_start)
         self._enter(0, "fresh", px, py, pz)
         self._event("start", f"segment 0 ({self._segs[0].kind})")
 
@@ -395,71 +280,13 @@ class Sequencer:
                     return self._segs[i].eta_trav
         return 0.0
 
-    def _blend_pause(self, target: float, ramp_s: float | None, t: float) -> None:
-        if ramp_s is not None and not (math.isfinite(ramp_s) and ramp_s >= 0.0):
-            raise ValueError(f"ramp_s must be a finite number >= 0, got {ramp_s}")
-        self._p_from = self._pause_factor(t)[0]
-        self._p_to = target
-        self._p_t0 = t
-        self._p_ramp = self.config.pause_ramp_s if ramp_s is None else float(ramp_s)
-
-    def _pause_factor(self, t: float) -> tuple[float, float]:
-        if self._p_from == self._p_to:
-            return self._p_to, 0.0
-        ramp = self._p_ramp
-        if ramp <= 0.0 or t >= self._p_t0 + ramp:
-            self._p_from = self._p_to  # blend finished
-            return self._p_to, 0.0
-        tau = (t - self._p_t0) / ramp
-        span = self._p_to - self._p_from
-        return self._p_from + span * smoothstep(tau), span * smoothstep_rate(tau) / ramp
-
-    def _base(self, t: float) -> tuple[float, float]:
-        """(commanded eta_trav before ramps and pause, its time derivative)."""
-        target = self._segs[self._i].eta_trav if self._sp_to is None else self._sp_to
-        ramp = self._sp_ramp
-        if ramp <= 0.0:
-            return target, 0.0
-        if t >= self._sp_t0 + ramp:
-            self._sp_ramp = 0.0  # blend finished
-            return target, 0.0
-        tau = (t - self._sp_t0) / ramp
-        span = target - self._sp_from
-        return self._sp_from + span * smoothstep(tau), span * smoothstep_rate(tau) / ramp
-
-    def _direction(self, t: float) -> float:
-        """Sign of the eta_trav command, ignoring ramps and pause (+1 on planned hovers)."""
-        if self._sp_ramp <= 0.0 and self._sp_to is None:
-            return 1.0
-        b = self._base(t)[0]
-        if b > 0.0:
-            return 1.0
-        if b < 0.0:
-            return -1.0
-        return 1.0 if self._sp_to is None else 0.0
-
-    def _eta_trav(self, t: float) -> tuple[float, float]:
-        base, dbase = self._base(t)
-        if self._release_t is None and self._p_to == 1.0 and self._p_from == 1.0:
-            return base, dbase
-        ramp, dramp = 1.0, 0.0
-        if self._release_t is not None and self.config.ramp_time_s > 0.0:
-            tau = (t - self._release_t) / self.config.ramp_time_s
-            if tau >= 1.0:
-                self._release_t = None
-            else:
-                ramp = smoothstep(tau)
-                dramp = smoothstep_rate(tau) / self.config.ramp_time_s
-        p, dp = self._pause_factor(t)
-        return base * ramp * p, dbase * ramp * p + base * dramp * p + base * ramp * dp
-
     def _enter(self, index: int, how: str, px: float, py: float, pz: float) -> None:
         """Make segment ``index`` active; ``how`` is "forward", "backward" or "fresh"."""
         leaving_hover = self._segs[self._i].kind == "hover" and index != self._i
         self._i = index
         seg = self._segs[index]
         if leaving_hover:
-            self._release_t = self._t
+            self._cmd.release_t = self._t
         if seg.kind == "hover":
             self._hover_elapsed = 0.0
         elif seg.kind == "circle":
@@ -483,7 +310,7 @@ class Sequencer:
     def _advance(self, px: float, py: float, pz: float, t: float) -> tuple:
         """Apply termination / backward rules; returns the active segment's locate tuple."""
         n = len(self._segs)
-        direction = self._direction(t)
+        direction = self._cmd.direction(t, self._segs[self._i].eta_trav)
         if self._holding_start:
             if direction < 0.0:
                 return ()
@@ -494,7 +321,7 @@ class Sequencer:
             seg = self._segs[self._i]
             if seg.kind == "hover":
                 loc = seg.locate(px, py, pz)
-                if direction < 0.0 and not self._paused:
+                if direction < 0.0 and not self._cmd.paused:
                     if not self._go_back(px, py, pz):
                         return loc
                     continue
@@ -527,7 +354,7 @@ class Sequencer:
         if old + 1 >= len(self._segs):
             self._complete = True
             if self._segs[old].kind == "hover":
-                self._release_t = None
+                self._cmd.release_t = None
             self._event("complete", f"segment {old} ended; mission complete", old)
             return False
         self._enter(old + 1, "forward", px, py, pz)
@@ -587,7 +414,7 @@ class Sequencer:
         if seg.kind == "hover":
             et, det = 0.0, 0.0
         else:
-            et, det = self._eta_trav(t)
+            et, det = self._cmd.value(t, seg.eta_trav)
         xs, ys, zs, tx, ty, tz, _, dx, dy, dz, dist, _, _ = loc
         vx, vy, vz = combine(loc, ec, et, kf)
         sp = self._progress(seg, loc)
@@ -612,37 +439,6 @@ class Sequencer:
             t, np.array(v), np.array(loc[0:3]), np.array(loc[7:10]), np.zeros(3), dist, i,
             self._segs[i].kind, seg_progress, mission_progress, 0.0, ec, kf, 0.0, True,
             self._complete)
-
-
-class SpeedScheduler:
-    """Applies a mission's ``speed_schedule`` (reactive coefficients) to a sequencer.
-
-    Call :meth:`apply` with the time since the mission start [s]; each change is applied
-    once, in order, when its time has come.
-    """
-
-    def __init__(self, schedule: Sequence[SpeedChange]):
-        self._changes = sorted(schedule, key=lambda c: c.t_s)
-        self._next = 0
-
-    @property
-    def pending(self) -> int:
-        """How many changes are still to come."""
-        return len(self._changes) - self._next
-
-    def apply(self, seq: Sequencer, t_since_start_s: float, t_s: float | None = None
-              ) -> list[SpeedChange]:
-        """Apply the changes due by ``t_since_start_s`` (time since the mission start [s]);
-        ``t_s`` is the same instant on the sequencer's clock (default: its latest step).
-        Returns the changes applied now."""
-        done: list[SpeedChange] = []
-        while self._next < len(self._changes) and (
-                self._changes[self._next].t_s <= t_since_start_s):
-            change = self._changes[self._next]
-            seq.set_speed(change.speed, change.ramp_s, t_s=t_s)
-            done.append(change)
-            self._next += 1
-        return done
 
 
 __all__ = ["GuidanceOutput", "Sequencer", "SequencerConfig", "SequencerEvent",
