@@ -22,7 +22,7 @@ from pymavlink.dialects.v20 import common as mavlink2
 
 from bench.radio_kit import ReceivedTap, SerialSimulator
 from gcs.offboard.link_budget import DEFAULT_SHARE, link_budget
-from gcs.offboard.mavsdk_lifetime import destroy_mavsdk
+from gcs.offboard.mavsdk_lifetime import destroy_mavsdk, destroy_plugins
 from sim_bridge.radio_link import RadioLinkConfig
 from sim_bridge.radio_process import RadioEmulatorProcess
 
@@ -40,6 +40,7 @@ async def _offboard_hover(
 
     mavsdk = Mavsdk(Configuration.create_with_component_type(ComponentType.GROUND_STATION))
     handle = await mavsdk.add_any_connection(f"serial://{path_ground}:57600")
+    plugins: list = []  # destroyed here before the instance (gcs.offboard.mavsdk_lifetime)
     try:
         t0 = time.monotonic()
         system = await mavsdk.first_autopilot(timeout_s=30)
@@ -47,14 +48,16 @@ async def _offboard_hover(
             raise RuntimeError("no autopilot discovered over the radio")
         discovered_s = time.monotonic() - t0
         results = await apply_stream_plan(system, budget.downlink)
-        health_updates = TelemetryAsync(system).subscribe_health()
+        telemetry, action, offboard = (TelemetryAsync(system), ActionAsync(system),
+                                       OffboardAsync(system))
+        plugins += [telemetry, action, offboard]
+        health_updates = telemetry.subscribe_health()
         async for health in health_updates:
             if health.is_armable:
                 break
         await health_updates.aclose()
-        await ActionAsync(system).arm()
+        await action.arm()
         armed_s = time.monotonic() - t0
-        offboard = OffboardAsync(system)
 
         async def setpoints(duration: float, down_m_s: float) -> None:
             t_end = time.monotonic() + duration
@@ -77,6 +80,7 @@ async def _offboard_hover(
         }
     finally:
         await mavsdk.remove_connection(handle)
+        destroy_plugins(*plugins)
         destroy_mavsdk(mavsdk)  # never leave it to the GC: its destructor aborts mid-test
 
 
