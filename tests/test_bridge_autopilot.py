@@ -188,7 +188,7 @@ def test_geofence_horizontal_breach_runs_gf_action(gf_action, mode_after):
     sim.run(8.0, vel, until=lambda s: s.ap.mode is not FlightMode.OFFBOARD)
     assert sim.ap.mode is mode_after
     assert 5.9 < float(sim.core.estimate.pos_ned_m[0]) < 6.5
-    assert any("geofence breached" in t for t in sim.texts)
+    assert "Geofence: exceeding maximum distance to Home" in sim.texts  # PX4 geofenceCheck.cpp
 
 
 def test_position_estimate_loss_in_air_lands():

@@ -3,7 +3,8 @@
 Arming is denied with every failing reason (no valid estimate, unhealthy sensors unless
 COM_ARM_WO_GPS allows a GPS-only fault, not on ground, battery below BAT_CRIT_THR, a mode that
 cannot be armed in); force (PX4's 21196) skips the checks. Landed for COM_DISARM_LAND s after
-a flight disarms; no takeoff within COM_DISARM_PRFLT s of arming disarms. Times here are
+a flight disarms; no takeoff within COM_DISARM_PRFLT s of arming disarms. Outside the geofence
+(GF_ACTION not None) arming is denied with PX4's geofence texts (``fence_rally``). Times here are
 simulation seconds (``core.t_s``).
 """
 
@@ -63,6 +64,9 @@ class Arming:
             reasons.append("mode ORBIT is not armable")
         if self._mode is FlightMode.MISSION and not self._mission:
             reasons.append("mission mode without a mission")
+        elif self._mode is FlightMode.MISSION and not self.mission_valid:
+            reasons.append(f"mission not valid ({self._mission_problem})")
+        reasons.extend(self._geofence_prearm_failures())  # PX4 geofenceCheck.cpp
         return reasons
 
     @property

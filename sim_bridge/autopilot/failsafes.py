@@ -2,16 +2,13 @@
 
 PX4's rules and parameters: offboard setpoints older than COM_OF_LOSS_T run COM_OBL_RC_ACT; no
 GCS heartbeat for COM_DL_LOSS_T runs NAV_DLL_ACT unless COM_DLL_EXCEPT excepts the mode; a
-lost position estimate lands (modes that need it) or warns; leaving GF_MAX_HOR_DIST /
-GF_MAX_VER_DIST around home runs GF_ACTION; BAT_LOW/CRIT/EMERGEN_THR run COM_LOW_BAT_ACT.
+lost position estimate lands (modes that need it) or warns; the geofence (``fence_rally``:
+GF_MAX_HOR_DIST / GF_MAX_VER_DIST and the uploaded areas) runs GF_ACTION; BAT_LOW/CRIT/EMERGEN_THR
+run COM_LOW_BAT_ACT.
 Each condition fires once until it clears. Link timers take ``now_s`` (see ``Autopilot``).
 """
 
 from __future__ import annotations
-
-import math
-
-import numpy as np
 
 from contract.modes import FlightMode
 from contract.setpoints import PositionSetpoint, VelocitySetpoint
@@ -20,7 +17,6 @@ from sim_bridge.autopilot.outcomes import CommandResult, Severity
 _OBL_ACTIONS = {0: "hold", 1: "hold", 2: "hold", 3: "rtl", 4: "land", 5: "hold",
                 6: "terminate", 7: "disarm"}
 _DLL_ACTIONS = {0: "none", 1: "hold", 2: "rtl", 3: "land", 5: "terminate", 6: "disarm"}
-_GF_ACTIONS = {0: "none", 1: "warn", 2: "hold", 3: "rtl", 4: "terminate", 5: "land"}
 # COM_DLL_EXCEPT bits: 0 Mission, 1 Hold, 2 Offboard.
 _DLL_EXCEPT_BITS = {FlightMode.MISSION: 1, FlightMode.HOLD: 2, FlightMode.OFFBOARD: 4}
 
@@ -38,14 +34,8 @@ class Failsafes:
         self._gcs_lost = False
         # failsafes
         self._failsafe_reason: str | None = None
-        self._geofence_breached = False
         self._battery_level = 0  # 0 ok, 1 low, 2 critical, 3 emergency
         self._position_lost = False
-
-    @property
-    def geofence_breached(self) -> bool:
-        """The vehicle is outside GF_MAX_HOR_DIST / GF_MAX_VER_DIST around home now."""
-        return self._geofence_breached
 
     @property
     def in_failsafe(self) -> bool:
@@ -81,14 +71,18 @@ class Failsafes:
         self._check_geofence()
         self._check_battery()
 
-    def _failsafe(self, reason_key: str, action: str, text: str) -> None:
-        """Run a failsafe action; ``reason_key`` names the condition for in_failsafe."""
+    def _failsafe(self, reason_key: str, action: str, text: str, announce: bool = True) -> None:
+        """Run a failsafe action; ``reason_key`` names the condition for in_failsafe.
+
+        announce=False: the caller has said it already (the geofence uses PX4's own words)."""
         if action == "none":
             return
         if action == "warn":
-            self._say(Severity.WARNING, text)
+            if announce:
+                self._say(Severity.WARNING, text)
             return
-        self._say(Severity.CRITICAL, f"Failsafe: {text}, action {action}")
+        if announce:
+            self._say(Severity.CRITICAL, f"Failsafe: {text}, action {action}")
         if action == "hold":
             self.hold(0.0)
         elif action == "rtl":
@@ -142,27 +136,6 @@ class Failsafes:
             self._failsafe("position", "land", "position estimate lost")
         else:
             self._say(Severity.WARNING, "Position estimate lost")
-
-    def _check_geofence(self) -> None:
-        hor = self._param("GF_MAX_HOR_DIST")
-        ver = self._param("GF_MAX_VER_DIST")
-        if hor <= 0 and ver <= 0:
-            return
-        pos = np.asarray(self.core.estimate.pos_ned_m, dtype=float)
-        rel = pos - self._home_ned
-        dist = float(math.hypot(rel[0], rel[1]))
-        height = float(-rel[2])
-        breach = (hor > 0 and dist > hor) or (ver > 0 and height > ver)
-        if not breach:
-            self._geofence_breached = False
-            return
-        if self._geofence_breached:
-            return
-        self._geofence_breached = True
-        action = _GF_ACTIONS.get(int(self._param("GF_ACTION")), "hold")
-        what = (f"{dist:.1f} m from home (max {hor:g} m)" if hor > 0 and dist > hor
-                else f"{height:.1f} m above home (max {ver:g} m)")
-        self._failsafe("geofence", action, f"geofence breached, {what}")
 
     def _check_battery(self) -> None:
         remaining = getattr(self.core.battery, "remaining", None)

@@ -96,6 +96,9 @@ class MissionFlight:
         """Switch to AUTO_MISSION (from ``first_seq`` if given); takes off first if landed."""
         if not self._mission:
             return self._deny("Mission denied: no mission uploaded")
+        if not self.mission_valid:
+            # PX4: the feasibility check failed, Mission mode cannot run
+            return self._deny(f"Mission denied: {self._mission_problem}")
         if first_seq is not None:
             if not 0 <= first_seq < len(self._mission):
                 return self._deny(f"Mission denied: item {first_seq} out of range")
@@ -114,6 +117,7 @@ class MissionFlight:
         self._mission = list(items)
         self._run = _MissionRun()
         self.mission_version += 1
+        self._check_mission_feasible()  # against the geofence (fence_rally)
         if self._mode is FlightMode.MISSION and self._armed and not self.core.landed:
             self._hold_task(None, None)
             self._enter(FlightMode.HOLD)

@@ -28,7 +28,8 @@ COM_OF_LOSS_T (``offboardCheck.cpp``: one fresh setpoint is enough) and, for
 position/velocity setpoints, with a valid estimate; offboard loss after COM_OF_LOSS_T runs
 COM_OBL_RC_ACT; GCS heartbeat loss
 after COM_DL_LOSS_T runs NAV_DLL_ACT unless the mode is excepted by COM_DLL_EXCEPT; the
-geofence (GF_MAX_HOR_DIST, GF_MAX_VER_DIST around home) runs GF_ACTION; battery thresholds
+geofence (GF_MAX_HOR_DIST, GF_MAX_VER_DIST around home and the uploaded polygons and circles,
+``fence_rally``) runs GF_ACTION; Return flies to home or the closest rally point; battery thresholds
 run COM_LOW_BAT_ACT. Disarmed, any mode change is accepted (``UserModeIntention.cpp``) and
 arming checks what the mode needs; arming in Takeoff takes off. The stick-driven modes
 (Manual, Stabilized, Acro, Altitude, Position) need manual control input, and a failsafe
@@ -52,6 +53,7 @@ from contract.state import VehicleState
 from sim_bridge.autopilot.arming import Arming
 from sim_bridge.autopilot.failsafes import Failsafes
 from sim_bridge.autopilot.failure_injection import FailureInjection
+from sim_bridge.autopilot.fence_rally import GeofenceRally
 from sim_bridge.autopilot.manual import ManualControl
 from sim_bridge.autopilot.mission_flight import MissionFlight
 from sim_bridge.autopilot.offboard import Offboard
@@ -107,7 +109,8 @@ class SimCoreLike(Protocol):
     def set_task(self, task: Any) -> None: ...
 
 
-class Autopilot(Arming, Offboard, Failsafes, MissionFlight, ManualControl, FailureInjection):
+class Autopilot(Arming, Offboard, Failsafes, GeofenceRally, MissionFlight, ManualControl,
+                FailureInjection):
     """PX4-like flight-mode machine and failsafes driving a ``SimCore``.
 
     core: the simulator (sim_bridge.core.SimCore or anything with its interface);
@@ -137,6 +140,7 @@ class Autopilot(Arming, Offboard, Failsafes, MissionFlight, ManualControl, Failu
         self._init_arming()
         self._init_offboard()
         self._init_failsafes()
+        self._init_fence_rally()
         self._init_manual()
         self._task: Any = None
         self._init_mission()
@@ -267,18 +271,31 @@ class Autopilot(Arming, Offboard, Failsafes, MissionFlight, ManualControl, Failu
         cruise = min(cruise, self._param("MPC_XY_VEL_MAX"))
         self._enter(FlightMode.HOLD)
         target = tuple(float(v) for v in position_ned_m)
+        if not self._reposition_allowed(target):
+            # PX4 navigator: the commander accepts and switches to Hold, the navigator ignores
+            # the reposition ("Reposition is outside geofence", geofence_allows_position)
+            self._say(Severity.CRITICAL, "Reposition is outside geofence")
+            if not isinstance(self._task, flight_tasks.Hold | flight_tasks.Goto):
+                self._hold_task(None, None)
+            return ACCEPTED
         self._start_task(flight_tasks.Goto(target, cruise_m_s=cruise, yaw_rad=yaw_rad))
         return ACCEPTED
 
     def rtl(self, now_s: float) -> CommandOutcome:
-        """Switch to AUTO_RTL: climb to RTL_RETURN_ALT, fly home, descend, land, disarm."""
+        """Switch to AUTO_RTL: climb to RTL_RETURN_ALT above the destination (home or the rally
+        point PX4 chooses, ``rtl_destination``), fly there, descend, land, disarm."""
         if not self._armed:
             return self._deny("Return denied: vehicle not armed")
         if not self.core.estimate_valid:
             return self._deny("Return denied: no valid position estimate")
+        dest = self._rtl_destination()
         self._enter(FlightMode.RTL)
-        self._start_task(self._rtl_task())
-        self._say(Severity.INFO, "Returning to launch")
+        self._start_task(self._rtl_task(dest.ned))
+        self._say(Severity.INFO, "Returning to launch" if dest.kind == "home" else
+                  f"Returning to rally point {dest.index}" if dest.kind == "rally" else
+                  "Returning: no rally point, landing here")
+        self._announce_return(dest)
+        self._rtl_land_said = False
         return ACCEPTED
 
     def set_mode(self, now_s: float, main_mode: int, sub_mode: int = 0) -> CommandOutcome:
@@ -400,9 +417,10 @@ class Autopilot(Arming, Offboard, Failsafes, MissionFlight, ManualControl, Failu
             return flight_tasks.Hold(pos)
         return flight_tasks.Hold(pos, yaw_rad=yaw_rad)
 
-    def _rtl_task(self):
+    def _rtl_task(self, destination_ned_m=None):
+        dest = self._home_ned if destination_ned_m is None else destination_ned_m
         return flight_tasks.ReturnToLaunch(
-            home_ned_m=tuple(float(v) for v in self._home_ned),
+            home_ned_m=tuple(float(v) for v in dest),
             return_alt_m=self._param("RTL_RETURN_ALT"),
             descend_alt_m=self._param("RTL_DESCEND_ALT"),
             land_delay_s=self._param("RTL_LAND_DELAY"),
@@ -411,6 +429,10 @@ class Autopilot(Arming, Offboard, Failsafes, MissionFlight, ManualControl, Failu
 
     def _update_task(self) -> None:
         task = self._task
+        if (self._mode is FlightMode.RTL and isinstance(task, flight_tasks.ReturnToLaunch)
+                and task.stage == "land" and not self._rtl_land_said):
+            self._rtl_land_said = True
+            self._say(Severity.INFO, "RTL: land at destination")  # PX4 rtl_direct.cpp
         if task is None or not getattr(task, "done", False):
             return
         if self._mode is FlightMode.TAKEOFF and isinstance(task, flight_tasks.Takeoff):

@@ -3,7 +3,9 @@
 Mission items go to the autopilot (which validates and flies them); geofence (type 1: PX4's
 MAV_CMD_NAV_FENCE_* items) and rally (type 2: MAV_CMD_NAV_RALLY_POINT) uploads are checked
 for their item kinds and stored, as PX4's ``mavlink_mission.cpp`` stores them in dataman,
-and downloaded back unchanged.
+downloaded back unchanged, and handed to the autopilot, which enforces the fence and returns
+to rally points (``sim_bridge.autopilot.fence_rally``). A mission outside the fence is
+acknowledged ACCEPTED, as PX4 does, and then refused by the feasibility check.
 
 Upload: MISSION_COUNT -> MISSION_REQUEST_INT per item (re-requested after
 ``MISSION_RETRY_S``, cancelled after ``MISSION_MAX_RETRIES``) -> MISSION_ACK with the
@@ -168,6 +170,7 @@ class MissionProtocol:
                 peer[0], peer[1], mavlink.MAV_MISSION_UNSUPPORTED, up.mission_type))
             return
         self.stored[up.mission_type] = list(up.items)
+        self._apply(up.mission_type)
         log.info("%s: %d items of type %d stored", link.name, len(up.items), up.mission_type)
         link.send(mavlink.MAVLink_mission_ack_message(
             peer[0], peer[1], mavlink.MAV_MISSION_ACCEPTED, up.mission_type))
@@ -178,6 +181,14 @@ class MissionProtocol:
         for kind in self.stored:
             if mtype in (kind, mavlink.MAV_MISSION_TYPE_ALL):
                 self.stored[kind] = []
+                self._apply(kind)
+
+    def _apply(self, mtype: int) -> None:
+        """Hand the stored geofence or rally items to the autopilot, which enforces them."""
+        if mtype == mavlink.MAV_MISSION_TYPE_FENCE:
+            self.autopilot.set_geofence(self.stored[mtype])
+        elif mtype == mavlink.MAV_MISSION_TYPE_RALLY:
+            self.autopilot.set_rally_points(self.stored[mtype])
 
     def service(self, link: Link, now: float) -> None:
         """Re-request a missing item after MISSION_RETRY_S; cancel after MISSION_MAX_RETRIES."""
