@@ -3,8 +3,10 @@
 ``Autopilot`` is the room's entry point; the MAVLink endpoint and the GCS's in-process
 adapter both drive this one implementation. Modules: ``modes`` (the mode machine, tasks,
 the periodic tick), ``arming`` (pre-arm checks, arm/disarm, auto-disarm), ``offboard`` (the
-setpoint stream and the entry rule), ``failsafes``, ``mission_flight``, ``mission_items``
-(items, validation, verdicts), ``outcomes`` (command results, STATUSTEXT severities).
+setpoint stream and the entry rule), ``failsafes``, ``fence_rally`` (the uploaded geofence and
+rally points; pure geometry in ``geofence``, Return's target in ``rtl_destination``),
+``mission_flight``, ``mission_items`` (items, validation, verdicts), ``outcomes`` (command
+results, STATUSTEXT severities).
 """
 
 from sim_bridge.autopilot.mission_items import (
