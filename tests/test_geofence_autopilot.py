@@ -11,6 +11,7 @@ point and lands there.
 from __future__ import annotations
 
 import math
+from collections import deque
 
 import numpy as np
 import pytest
@@ -26,6 +27,7 @@ from sim_bridge.autopilot.geofence import (
     HOME_INVALID_TEXT,
 )
 from sim_bridge.core import SimCore
+from sim_bridge.mavlink.telemetry import GEOFENCE_BIT, TelemetryBuilder
 
 ORIGIN = GeodeticOrigin(47.397742, 8.545594, 488.0)
 FENCE_N = 15.0
@@ -149,6 +151,16 @@ def test_landed_outside_the_fence_arming_is_refused():
     assert not sim.ap.armed and sim.pos[0] > FENCE_N
     out = sim.ap.arm(sim.now)
     assert not out.accepted and OUTSIDE_TEXT in out.reason
+    # disarmed and outside: SYS_STATUS shows the geofence component unhealthy
+    sim.run(0.5)
+    builder = TelemetryBuilder(sim.core, sim.ap, ORIGIN, 1, [], deque())
+    st = builder.build("SYS_STATUS")
+    assert st.onboard_control_sensors_present & GEOFENCE_BIT
+    assert not st.onboard_control_sensors_health & GEOFENCE_BIT
+    sim.ap.set_geofence([])  # the fence cleared: healthy again
+    sim.run(0.5)
+    assert builder.build("SYS_STATUS").onboard_control_sensors_health & GEOFENCE_BIT
+    assert sim.ap.arm(sim.now).accepted
 
 
 def test_exclusion_circle_on_the_path_is_a_breach():

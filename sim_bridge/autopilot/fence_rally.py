@@ -62,6 +62,7 @@ class GeofenceRally:
         self._fence_areas: list[geofence.FenceArea] = []
         self._rally_items: list[MissionItem] = []
         self._geofence_breached = False
+        self._gf_reacted = False
         self._gf_last_check_s: float | None = None
         self._mission_problem: str | None = None
         self._rtl_land_said = True
@@ -128,24 +129,28 @@ class GeofenceRally:
 
     # -- checks
 
-    def _check_geofence(self) -> None:
-        """The periodic breach check of an armed vehicle and GF_ACTION's reaction."""
+    def _check_geofence(self, armed: bool = True) -> None:
+        """The periodic breach check and, armed, GF_ACTION's reaction (once per breach).
+
+        PX4's navigator checks whether armed or not (the flag feeds SYS_STATUS and the arming
+        check); the failsafe acts only on an armed vehicle."""
         action = _GF_ACTIONS.get(int(self._param("GF_ACTION")), "warn")
         t = self.core.t_s
         if action == "none":
-            self._geofence_breached = False
+            self._geofence_breached = self._gf_reacted = False
             return
-        if self._gf_last_check_s is not None and t - self._gf_last_check_s < (
+        if self._gf_last_check_s is not None and 0.0 <= t - self._gf_last_check_s < (
                 GEOFENCE_CHECK_INTERVAL_S):
             return
         self._gf_last_check_s = t
         breach = self._fence_breach(self._vehicle_geo())
-        if not breach.any:
-            self._geofence_breached = False
+        self._geofence_breached = breach.any
+        if not self._geofence_breached or not armed:
+            self._gf_reacted = False
             return
-        if self._geofence_breached:
+        if self._gf_reacted:
             return  # reported once per breach; the user may escape by a mode change
-        self._geofence_breached = True
+        self._gf_reacted = True
         for text in breach.texts():
             self._say(Severity.CRITICAL, text)
         if action != "warn":

@@ -89,6 +89,9 @@ class SimCoreLike(Protocol):
     def estimate(self) -> VehicleState: ...
 
     @property
+    def truth(self) -> VehicleState: ...
+
+    @property
     def landed(self) -> bool: ...
 
     @property
@@ -389,6 +392,7 @@ class Autopilot(Arming, Offboard, Failsafes, GeofenceRally, MissionFlight, Manua
             self._update_landing(t, landed)
         if not self._armed:
             self._check_gcs_link(now_s)
+            self._check_geofence(armed=False)
             return
         self._update_task()
         self._check_manual_loss(now_s)
