@@ -198,6 +198,19 @@ def test_fence_without_home_is_discarded():
         t for _, t in sim.ap.drain_status_texts()]
 
 
+def test_fence_uploaded_in_flight_must_contain_the_vehicle():
+    sim = Sim()
+    sim.airborne()
+    assert sim.ap.goto(sim.now, (10.0, 0.0, -2.5)).accepted
+    sim.run(10.0)
+    sim.ap.set_geofence(square_fence(5.0))  # home inside, the vehicle (10 m north) outside
+    texts = [t for _, t in sim.ap.drain_status_texts()]
+    assert "Geofence invalid, doesn't contain current vehicle position" in texts
+    assert sim.ap.geofence_areas == []
+    sim.run(2.0)
+    assert sim.ap.mode is FlightMode.HOLD and not sim.ap.in_failsafe
+
+
 def test_mission_outside_the_fence_is_not_valid_until_the_fence_allows_it():
     sim = Sim()
     sim.ap.set_geofence(square_fence())

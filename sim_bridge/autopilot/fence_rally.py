@@ -110,8 +110,10 @@ class GeofenceRally:
         self._check_mission_feasible()
 
     def set_rally_points(self, items: Sequence[MissionItem]) -> None:
-        """A rally upload (type 2; empty clears)."""
-        self._rally_items = [it for it in items if int(it.command) == RALLY_POINT]
+        """A rally upload (type 2; empty clears). Items without a usable position are not
+        destinations (rtl.cpp ``extractValidSafePointPosition``: finite, not 0/0)."""
+        self._rally_items = [it for it in items
+                             if int(it.command) == RALLY_POINT and has_latlon(it)]
 
     # -- positions
 
