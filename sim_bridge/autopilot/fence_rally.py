@@ -194,9 +194,12 @@ class GeofenceRally:
         return choose_destination(here, home, rally, int(self._opt_param("RTL_TYPE")))
 
     def _announce_return(self, dest: RtlDestination) -> None:
-        """PX4's "RTL: start return at A m (H m above destination)" (A AMSL)."""
+        """PX4's "RTL: start return at A m (H m above destination)" (A AMSL; ``rtl_direct.cpp``
+        on_activation)."""
         here_alt = self.origin.alt_m - float(self.core.estimate.pos_ned_m[2])
         dest_alt = self.origin.alt_m - dest.ned[2]
         ret_alt = max(here_alt, dest_alt + self._param("RTL_RETURN_ALT"))
-        self._say(Severity.INFO, f"RTL: start return at {math.floor(ret_alt + 0.5):d} m "
-                                 f"({math.floor(ret_alt - dest_alt + 0.5):d} m above destination)")
+        # PX4 rounds both up (ceilf); the round() drops float noise below a millimetre
+        self._say(Severity.INFO, f"RTL: start return at {math.ceil(round(ret_alt, 3)):d} m "
+                                 f"({math.ceil(round(ret_alt - dest_alt, 3)):d} m above "
+                                 "destination)")

@@ -294,10 +294,9 @@ class Autopilot(Arming, Offboard, Failsafes, GeofenceRally, MissionFlight, Manua
         dest = self._rtl_destination()
         self._enter(FlightMode.RTL)
         self._start_task(self._rtl_task(dest.ned))
-        self._say(Severity.INFO, "Returning to launch" if dest.kind == "home" else
-                  f"Returning to rally point {dest.index}" if dest.kind == "rally" else
-                  "Returning: no rally point, landing here")
-        self._announce_return(dest)
+        if dest.kind == "home":
+            self._say(Severity.INFO, "Returning to launch")
+        self._announce_return(dest)  # PX4's only text for any destination
         self._rtl_land_said = False
         return ACCEPTED
 
