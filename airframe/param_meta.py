@@ -161,6 +161,10 @@ _TABLE: list[ParamMeta] = [
     ),
     _f("GF_MAX_HOR_DIST", 0.0, 0.0, 10000.0, "m", "Max horizontal distance from home (0 off)"),
     _f("GF_MAX_VER_DIST", 0.0, 0.0, 10000.0, "m", "Max height above home (0 off)"),
+    _i("GF_SOURCE", 0, 0, 1, "", "Geofence position source (0 estimate, 1 GNSS)", (0, 1)),
+    _i("GF_PREDICT", 0, 0, 1, "", "Geofence breach prediction (0 off: not simulated)", (0, 1)),
+    _i("RTL_TYPE", 0, 0, 3, "", "Return type (0 closest safe point: home or rally point, direct)",
+       tuple(range(4))),
     # Airframe, control allocation, identity.
     _i("SYS_AUTOSTART", 0, 0, 9999999, "", "Airframe script id run at boot"),
     _i("MAV_TYPE", 0, 0, 27, "", "MAVLink vehicle type (13 hexarotor)"),
