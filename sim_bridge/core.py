@@ -409,10 +409,17 @@ class SimCore:
         if self.world.obstacles:
             self._check_collisions(pos)
         self._update_land_detector(dt)
-        if self._mode == _MODE_ATT:
-            ea = self._est_vel
-            acc_down = (ea[2] - self._est_vel_prev[2]) / dt
-            self.cascade.update_hover_estimate(dt, acc_down, self._landed)
+        # PX4's hover-thrust estimator: every local-position update, on the allocated
+        # collective's vertical component with the actual attitude (resets while disarmed)
+        ea = self._est_vel
+        acc_down = (ea[2] - self._est_vel_prev[2]) / dt
+        mode = self._mode
+        collective = (self.cascade.allocated_thrust_norm if mode in (_MODE_ATT, _MODE_RATE)
+                      else self._thrust_norm_sp if mode == _MODE_DIRECT else 0.0)
+        phi, theta, _ = fdm.euler_rad()
+        self.cascade.update_hover_estimate(
+            dt, acc_down, self._landed, collective * math.cos(phi) * math.cos(theta), ea,
+            float(self.home_ned_m[2]) - self._est_pos[2], self._armed)
         self._est_vel_prev = self._est_vel
         self._battery_dt += dt
         if self._battery_dt >= BATTERY_DT_S - 1e-9:

@@ -170,21 +170,58 @@ def test_parameters_are_read_by_px4_name_with_firmware_defaults():
     assert typhoon.vel_p[0] == 3.0 and typhoon.att_p[0] == 9.0
 
 
-def test_hover_estimate_converges_and_keeps_thrust_continuous():
+def test_hover_estimate_is_taken_when_valid_and_converges():
+    """PX4's estimator (MPC_USE_HTE): the controller keeps its hover thrust until the
+    estimate has been valid for 2 s, then follows it to the true hover thrust."""
     c = make()
-    true_hover = 0.8 * c.hover_thrust
-    for _ in range(3000):
-        _, thrust = c.update_position(0.01, (0, 0, -2), (0, 0, 0), (0, 0, -2), None, None, 0.0,
-                                      False)
-        # the vehicle accelerates as if its hover thrust were true_hover
-        acc_down = 9.80665 * (1.0 - (-c.thrust_sp[2]) / true_hover)
-        before = -c.thrust_sp[2]
-        c.update_hover_estimate(0.01, acc_down, landed=False)
-        # shifting the estimate must not jump the commanded thrust
-        _, again = c.update_position(0.0, (0, 0, -2), (0, 0, 0), (0, 0, -2), None, None, 0.0,
-                                     False)
-        assert -c.thrust_sp[2] == pytest.approx(before, rel=1e-6)
-    assert c.hover_thrust == pytest.approx(true_hover, rel=1e-3)
+    start = c.hover_thrust
+    true_hover = 0.8 * start
+    taken_s = None
+    for k in range(3000):
+        c.update_position(0.01, (0, 0, -2), (0, 0, 0), (0, 0, -2), None, None, 0.0, False)
+        # the vehicle accelerates as if its hover thrust were true_hover (level)
+        thrust_up = -c.thrust_sp[2]
+        acc_down = 9.80665 * (1.0 - thrust_up / true_hover)
+        c.update_hover_estimate(0.01, acc_down, False, thrust_up, height_m=2.0)
+        if taken_s is None and c.hover_thrust != start:
+            taken_s = (k + 1) * 0.01
+    assert 2.0 <= taken_s <= 2.2  # PX4's 2 s validity hysteresis (valid from the first steps)
+    assert c.hover_thrust == pytest.approx(true_hover, rel=2e-3)
+
+
+def test_hover_estimate_waits_for_the_air_and_resets_when_disarmed():
+    c = make()
+    start = c.hover_thrust
+    for _ in range(500):  # 0.8 m above the ground: PX4 is not "in air" below 1 m
+        c.update_hover_estimate(0.01, -2.0, False, 0.8 * start, height_m=0.8)
+    assert c.hover_thrust == start and not c.hte.valid
+    for _ in range(500):
+        c.update_hover_estimate(0.01, -2.0, False, 0.8 * start, height_m=1.5)
+    assert c.hte.valid and c.hover_thrust < start
+    learnt = c.hover_thrust
+    c.update_hover_estimate(0.01, 0.0, True, 0.0, height_m=0.0, armed=False)
+    # disarmed: the estimator starts again from MPC_THR_HOVER, the controller keeps its value
+    assert not c.hte.valid and c.hte.hover_thrust == pytest.approx(0.207)
+    assert c.hover_thrust == learnt
+
+
+def test_hover_thrust_update_shifts_the_integral_as_px4():
+    """PX4's updateHoverThrust: vertical integral += (new - old) g / new, so the output is
+    unchanged at zero vertical acceleration setpoint and moves by acc_z (new - old) / g."""
+    c = make()
+    pc = c.pc
+    for az_i in (0.0, 1.5):
+        c.reset()
+        c.hover_thrust_estimate = 0.2  # the hover thrust the controller flies with
+        pc.vel_int[2] = az_i  # the vertical acceleration setpoint is the integral here
+        c.update_position(0.0, (0, 0, -2), (0, 0, 0), (None, None, None), (0, 0, 0), None,
+                          0.0, False)
+        before = c.thrust_sp[2]
+        pc.update_hover_thrust(0.25)
+        c.hover_thrust_estimate = pc.hover_thrust
+        c.update_position(0.0, (0, 0, -2), (0, 0, 0), (None, None, None), (0, 0, 0), None,
+                          0.0, False)
+        assert c.thrust_sp[2] - before == pytest.approx(az_i * 0.05 / 9.80665, abs=1e-12)
 
 
 def test_per_axis_setpoints_follow_px4_and_invalid_ones_fly_the_failsafe():

@@ -7,7 +7,8 @@ same floating-point operations in the same order as `HexaMixer.mix_axes` and
 (saturating ones included, where the fast path must hand over to the desaturation). A short
 closed-loop flight (takeoff, velocity, a saturating rate and thrust + moment burst, a position
 setpoint, in turbulence with estimate noise) is pinned to the numbers the code before the
-speed-up produced; the tolerance 1e-9 is float noise between machines (libm, not the code).
+speed-up produced, re-measured only where the control itself changed (issue 14's hover-thrust
+estimator); the tolerance 1e-9 is float noise between machines (libm, not the code).
 """
 
 from __future__ import annotations
@@ -101,20 +102,22 @@ def test_unit_quaternion_from_euler_is_the_two_step_conversion():
         assert unit_quat_from_euler(*e) == quat_normalize(quat_from_euler(*e))
 
 
-# Measured on the code before the issue-17 speed-up (commit aea4463), `_pinned_flight()`.
+# Measured on the code before the issue-17 speed-up (commit aea4463), `_pinned_flight()`, and
+# re-measured when the control changed (not the speed-up): issue 14's PX4 hover-thrust
+# estimator (Kalman filter, taken when valid, PX4's integrator shift) replaced the low-pass one.
 PINNED = {
     "t_s": 6.05,
-    "pos_ned_m": [3.353852822434686, -3.907805247745074, -2.072921226248145],
-    "vel_ned_m_s": [1.3021963355076618, -2.0991096881103304, -0.24533658227558763],
-    "q_wxyz": [0.9181079954324352, 0.32652159191385666, 0.10375483120506088,
-               0.19923928763847207],
-    "omega_frd_rad_s": [0.3693805051529825, -0.0002656037264876145, -0.2746199261737544],
-    "rotor_thrusts_n": [2.586020624918602, 2.961034068983096, 2.550750586472146,
-                        2.998357870591232, 2.9811923591398726, 2.565527344957401],
-    "estimate_pos_ned_m": [3.345079201120356, -3.9119761351264954, -2.0905660438552256],
-    "rate_int": [-0.004552660367046309, 0.004698240425628641, -0.004307156040028147],
-    "vel_int": [-0.18767439427862673, 0.6752817308599558, 0.22883437012298927],
-    "hover_thrust_estimate": 0.21404545847187859,
+    "pos_ned_m": [3.3452025385620896, -3.898282386774843, -2.0846031769394875],
+    "vel_ned_m_s": [1.2900066735858322, -2.082075667410331, -0.266235023920859],
+    "q_wxyz": [0.9180881564611638, 0.32663018217301704, 0.1035194505774025,
+               0.19927514750092684],
+    "omega_frd_rad_s": [0.3689198961430242, -0.0007176443744096682, -0.2734776673135676],
+    "rotor_thrusts_n": [2.580159823045932, 2.953168326768814, 2.5449273311202045,
+                        2.990467899673222, 2.973349697332986, 2.559731322164053],
+    "estimate_pos_ned_m": [3.3364289172477597, -3.9024532741562643, -2.102247994546568],
+    "rate_int": [-0.004561588429287157, 0.004685737695627247, -0.004297339287962107],
+    "vel_int": [-0.2143694512523046, 0.7243922085764245, 0.12306831042476855],
+    "hover_thrust_estimate": 0.21382519270456127,
 }
 PINNED_TOL = 1e-9
 

@@ -10,7 +10,8 @@ tests/px4_conformance); every gain and limit is a PX4 parameter read from a Para
   the position correction's priority within MPC_XY_VEL_MAX and MPC_Z_VEL_MAX_UP/_DN; velocity
   PID in acceleration units (MPC_*_VEL_{P,I,D}_ACC, D on the MPC_VELD_LP low-passed velocity
   derivative) plus acceleration feed-forward; acceleration -> thrust with the hover thrust
-  (estimated online, MPC_USE_HTE), horizontal/vertical decoupled, tilt within
+  (MPC_USE_HTE: PX4's hover-thrust Kalman filter, `hover_thrust_estimator`, taken when valid
+  with PX4's integrator shift), horizontal/vertical decoupled, tilt within
   MPC_TILTMAX_AIR, collective in [MPC_THR_MIN, MPC_THR_MAX] with vertical priority and the
   horizontal margin MPC_THR_XY_MARG, PX4's anti-windup. A combination PX4 rejects (an axis
   without setpoint, x/y of different kinds, a needed state not finite) sets
@@ -39,6 +40,7 @@ from airframe.params import ParamSet
 from contract.frames import Quat, Vec, attitude_from_body_z
 from sim_bridge.control.attitude_control import attitude_p_rates
 from sim_bridge.control.control_math import constrain_xy
+from sim_bridge.control.hover_thrust_estimator import HTE_DEFAULTS, HoverThrustEstimator
 from sim_bridge.control.mixer import HexaMixer
 from sim_bridge.control.position_control import (
     PositionControl,
@@ -50,8 +52,6 @@ GRAVITY_M_S2 = 9.80665
 _I_FACTOR_RATE_RAD_S = math.radians(400.0)  # PX4: integrator gain fades out for large errors
 _I_FACTOR_INV = 1.0 / _I_FACTOR_RATE_RAD_S
 _SAT_EPS = 1e-9  # unallocated torque below this is rounding, not saturation
-HOVER_ESTIMATE_TAU_S = 2.0  # convergence time of the hover-thrust estimator (PX4's converges
-# in a few seconds)
 
 
 # PX4 parameters the cascade reads that param_meta does not list: PX4's firmware defaults
@@ -60,6 +60,7 @@ _EXTRA_DEFAULTS = {
     "MC_ROLLRATE_FF": 0.0,
     "MC_PITCHRATE_FF": 0.0,
     "MC_YAWRATE_FF": 0.0,
+    **HTE_DEFAULTS,
 }
 
 
@@ -170,8 +171,10 @@ class Cascade:
         self.hover_thrust_estimate = hover_thrust_model
         self.pc = PositionControl()
         self.setpoint_valid = True
+        self.allocated_thrust_norm = 0.0
         self._dgyro_dt = -1.0
         self._dgyro_alpha = 1.0
+        self.hte: HoverThrustEstimator | None = None
         self.set_params(params)
         self.reset()
 
@@ -189,6 +192,10 @@ class Cascade:
         pc.set_horizontal_thrust_margin(g.thr_xy_margin)
         pc.set_tilt_limit(g.tilt_max_rad)
         self.mixer.airmode = g.airmode
+        if self.hte is None:
+            self.hte = HoverThrustEstimator(lambda name: param_value(params, name))
+        else:
+            self.hte.set_params(lambda name: param_value(params, name))
 
     @property
     def hover_thrust(self) -> float:
@@ -218,29 +225,34 @@ class Cascade:
     def thrust_sp(self) -> Vec:
         return self.pc.thr_sp
 
-    def update_hover_estimate(self, dt_s: float, acc_down_m_s2: float, landed: bool) -> None:
-        """Hover-thrust estimator (PX4 MPC_USE_HTE): from the vertical thrust setpoint and the
-        measured vertical acceleration [m/s^2, NED, without gravity], the collective that would
-        hold altitude, low-passed with HOVER_ESTIMATE_TAU_S. The vertical integrator is
-        shifted so the thrust stays continuous when the estimate moves (as PX4 does)."""
-        if landed or not self.gains.use_hover_estimate or dt_s <= 0.0:
+    def update_hover_estimate(
+        self,
+        dt_s: float,
+        acc_down_m_s2: float,
+        landed: bool,
+        thrust_up: float,
+        vel_ned_m_s: Vec = (0.0, 0.0, 0.0),
+        height_m: float = math.inf,
+        armed: bool = True,
+    ) -> None:
+        """One step of PX4's hover-thrust estimator (MPC_USE_HTE = 1) at the outer rate.
+
+        acc_down_m_s2: measured vertical acceleration [m/s^2, NED, without gravity];
+        thrust_up: the allocated collective's vertical component with the actual attitude
+        [normalised, up]; vel_ned_m_s: velocity estimate (the measurement noise grows above
+        HTE_VXY_THR / HTE_VZ_THR); height_m: distance to the ground (in air above 1 m).
+        A valid estimate becomes the controller's hover thrust as PX4's position module
+        takes it (`PositionControl.update_hover_thrust`: vertical integrator shifted by
+        (new - old) g / new); an invalid one leaves it unchanged. Disarmed, the estimator
+        resets to MPC_THR_HOVER."""
+        if not self.gains.use_hover_estimate or dt_s <= 0.0:
             return
-        tz = -self.thrust_sp[2]
-        denom = 1.0 - acc_down_m_s2 / GRAVITY_M_S2
-        if tz <= 0.0 or denom < 0.5 or denom > 1.5:
-            return
-        measured = tz / denom
-        old = self.hover_thrust_estimate
-        new = old + (measured - old) * min(dt_s / HOVER_ESTIMATE_TAU_S, 1.0)
-        lo, hi = self.gains.thr_min, self.gains.thr_max
-        new = lo if new < lo else (hi if new > hi else new)
-        if new != old:
-            az = self.pc.acc_sp[2]
-            if not math.isfinite(az):
-                az = 0.0
-            az_new = GRAVITY_M_S2 * (old / new * (az / GRAVITY_M_S2 - 1.0) + 1.0)
-            self.pc.vel_int[2] += az_new - az
-            self.hover_thrust_estimate = new
+        hte = self.hte
+        if hte.update(dt_s, armed, landed, height_m, vel_ned_m_s, acc_down_m_s2, thrust_up):
+            pc = self.pc
+            pc.hover_thrust = self.hover_thrust_estimate
+            pc.update_hover_thrust(hte.hover_thrust)
+            self.hover_thrust_estimate = pc.hover_thrust
 
     def reset(self) -> None:
         """Zero all integrators and filter states."""
@@ -422,6 +434,7 @@ class Cascade:
         thrusts = self.mixer.mix_unsaturated(tr, tp, ty, thrust_norm)
         if thrusts is None:
             return self._saturated_mix(tr, tp, ty, thrust_norm)
+        self.allocated_thrust_norm = thrust_norm
         sp_, sn = self._sat_pos, self._sat_neg
         sp_[0] = sp_[1] = sp_[2] = sn[0] = sn[1] = sn[2] = False
         return thrusts
@@ -436,7 +449,8 @@ class Cascade:
 
     def _saturated_mix(self, tr: float, tp: float, ty: float, thrust_norm: float
                        ) -> list[float]:
-        thrusts, (_, dr, dp, dy) = self.mixer.mix_axes(tr, tp, ty, thrust_norm)
+        thrusts, (dt_, dr, dp, dy) = self.mixer.mix_axes(tr, tp, ty, thrust_norm)
+        self.allocated_thrust_norm = dt_  # the collective the allocator delivered
         # PX4: an axis whose demand the allocator could not deliver is saturated in the
         # direction of the shortfall; no further integration that way
         sp_, sn = self._sat_pos, self._sat_neg

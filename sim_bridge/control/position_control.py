@@ -16,7 +16,8 @@ Behaviour (as PX4's PositionControl documents and tests it; written here from th
 - vertical priority with a horizontal margin, collective <= thr_max; the vertical integrator
   frozen while at a thrust limit in the pushing direction; horizontal tracking anti-reset
   windup (gain 2 / P) towards the achievable acceleration; |vertical integral| <= g;
-- `update_hover_thrust` moves the vertical integral so the output thrust stays continuous;
+- `update_hover_thrust` moves the vertical integral by (new - old) g / new (PX4's shift: the
+  thrust stays continuous at zero vertical acceleration setpoint);
 - an invalid update changes nothing (no integration) and returns False; `failsafe_setpoint`
   gives the setpoint PX4's position module then flies.
 
@@ -170,15 +171,15 @@ class PositionControl:
         self.tilt_max_rad = tilt_rad
 
     def set_hover_thrust(self, hover: float) -> None:
-        self.hover_thrust = min(max(hover, 0.1), 0.9)
+        self.hover_thrust = min(max(hover, 0.05), 0.9)  # PX4 HOVER_THRUST_MIN/MAX
 
     def update_hover_thrust(self, hover_new: float) -> None:
-        """Change the hover thrust keeping the vertical thrust continuous (integral shifted)."""
-        old = self.hover_thrust
+        """Take a new hover thrust, moving the vertical integral by (new - old) g / new as
+        PX4's updateHoverThrust does: the output thrust stays the same where the vertical
+        acceleration setpoint is zero (PX4 PositionControl.cpp); elsewhere it moves by
+        acc_sp_z (new - old) / g."""
+        self.vel_int[2] += (hover_new - self.hover_thrust) * (GRAVITY_M_S2 / hover_new)
         self.set_hover_thrust(hover_new)
-        new = self.hover_thrust
-        az = self.acc_sp[2] if is_finite(self.acc_sp[2]) else 0.0
-        self.vel_int[2] += (az - GRAVITY_M_S2) * old / new + GRAVITY_M_S2 - az
 
     def set_state(self, states: ControlStates) -> None:
         self.states = states
