@@ -28,7 +28,8 @@ CASES = [(name, ctl) for name, path in SCENARIOS.items()
 KNOWN_MISSES: dict[tuple[str, str], dict[str, str]] = {
     ("gust-while-hovering", "trajectory"): {
         "min_clearance_m": "returning on its position error, trajectory tracking overshoots "
-                           "towards the wall: clearance 0.488 m (< 0.5 m; 0.497 m before the "
+                           "towards the wall: clearance 0.490 m (< 0.5 m; 0.488 m with the "
+                           "former low-pass hover-thrust estimator, 0.497 m before the "
                            "per-rotor-speed drag of issue 14)",
     },
     ("hover-sequence", "velocity"): {
