@@ -165,7 +165,10 @@ class Cascade:
 
     def __init__(self, mixer: HexaMixer, params: ParamSet, hover_thrust_model: float):
         """hover_thrust_model: normalised collective that balances gravity in still air, the
-        hover-thrust estimator's starting value (what a previous flight would have learnt)."""
+        controller's starting hover thrust with MPC_USE_HTE (what a previous flight would have
+        left in PX4's position controller); the estimator itself starts, as PX4's, from
+        MPC_THR_HOVER and is taken once valid. `hover_thrust_estimate` is the hover thrust the
+        controller has taken from it."""
         self.mixer = mixer
         self.hover_thrust_model = hover_thrust_model
         self.hover_thrust_estimate = hover_thrust_model
@@ -449,8 +452,8 @@ class Cascade:
 
     def _saturated_mix(self, tr: float, tp: float, ty: float, thrust_norm: float
                        ) -> list[float]:
-        thrusts, (dt_, dr, dp, dy) = self.mixer.mix_axes(tr, tp, ty, thrust_norm)
-        self.allocated_thrust_norm = dt_  # the collective the allocator delivered
+        thrusts, (delivered, dr, dp, dy) = self.mixer.mix_axes(tr, tp, ty, thrust_norm)
+        self.allocated_thrust_norm = delivered  # the collective the allocator delivered
         # PX4: an axis whose demand the allocator could not deliver is saturated in the
         # direction of the shortfall; no further integration that way
         sp_, sn = self._sat_pos, self._sat_neg
