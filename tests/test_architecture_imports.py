@@ -27,6 +27,12 @@ PURE_FOLDERS = (
 )
 """Pure by layout: every module below these folders is pure, whatever its name."""
 
+PURE_FILES = (
+    "sim_bridge/autopilot/geofence.py",  # fence areas and PX4's point-in-area tests
+    "sim_bridge/autopilot/rtl_destination.py",  # home or rally point, as PX4's rtl.cpp chooses
+)
+"""Pure modules in rooms that are not: plain data in and out."""
+
 GCS_SIM_DRIVERS = {
     "gcs/offboard/sim_vehicle.py",  # the in-process Vehicle: lockstep clock over SimCore
     "gcs/offboard/inprocess.py",  # a controller straight on SimCore (gcs sim-run, f and M)
@@ -90,7 +96,8 @@ def test_the_ground_floor_imports_neither_side(path: Path) -> None:
     assert not bad, f"{_rel(path)} imports {bad}"
 
 
-@pytest.mark.parametrize("path", _files(*PURE_FOLDERS), ids=_rel)
+@pytest.mark.parametrize("path", _files(*PURE_FOLDERS) + [ROOT / f for f in PURE_FILES],
+                         ids=_rel)
 def test_pure_modules_import_no_io(path: Path) -> None:
     bad = sorted(_top(_imports(path)) & IO_MODULES)
     assert not bad, f"pure module {_rel(path)} imports I/O: {bad}"
