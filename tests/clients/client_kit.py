@@ -46,3 +46,22 @@ def result_name(err) -> str:
     """Name of the result a MAVSDK plugin error carries (e.g. COMMAND_DENIED)."""
     result = err.result
     return getattr(result, "name", None) or result.result.name
+
+
+def latlon_of(north: float, east: float) -> tuple[float, float]:
+    """(lat, lon) [deg] of a point north/east [m] of PX4 SITL's home."""
+    from contract.geodetic import ned_to_geodetic
+    from sim_bridge.mavlink.config import PX4_SITL_HOME
+
+    lat, lon, _ = ned_to_geodetic(PX4_SITL_HOME, north, east, 0.0)
+    return lat, lon
+
+
+def rally_point(seq: int, north: float, east: float, alt_m: float):
+    """A MAVSDK mission_raw rally item at north/east [m] of home, alt_m above it."""
+    from mavsdk.plugins import mission_raw
+
+    lat, lon = latlon_of(north, east)
+    # frame 6 GLOBAL_RELATIVE_ALT_INT, command 5100 NAV_RALLY_POINT, mission type 2 rally
+    return mission_raw.MissionItem(seq, 6, 5100, 0, 1, 0.0, 0.0, 0.0, 0.0,
+                                   int(round(lat * 1e7)), int(round(lon * 1e7)), alt_m, 2)

@@ -23,14 +23,13 @@ import asyncio
 import math
 
 from bridge_fixtures import Sampler
-from client_kit import connect, first, result_name, truth_ned
+from client_kit import connect, first, latlon_of, rally_point, result_name, truth_ned
 from mavsdk.asyncio.plugins.action import ActionAsync
 from mavsdk.asyncio.plugins.geofence import GeofenceAsync
 from mavsdk.asyncio.plugins.mission import MissionAsync
 from mavsdk.asyncio.plugins.mission_raw import MissionRawAsync
 from mavsdk.asyncio.plugins.offboard import OffboardAsync
 from mavsdk.asyncio.plugins.telemetry import TelemetryAsync
-from mavsdk.plugins import mission_raw
 from mavsdk.plugins.geofence import FenceType, GeofenceData, Point, Polygon
 from mavsdk.plugins.mission import MissionError, MissionItem, MissionPlan
 from mavsdk.plugins.offboard import VelocityNedYaw
@@ -44,13 +43,8 @@ FENCE_N = 15.0
 """The inclusion square spans +-FENCE_N [m] around home (the hexa's GF_MAX_HOR_DIST is 30)."""
 
 
-def _latlon(north: float, east: float) -> tuple[float, float]:
-    lat, lon, _ = ned_to_geodetic(PX4_SITL_HOME, north, east, 0.0)
-    return lat, lon
-
-
 def _waypoint(north: float, east: float, alt_m: float) -> MissionItem:
-    lat, lon = _latlon(north, east)
+    lat, lon = latlon_of(north, east)
     return MissionItem(lat, lon, alt_m, 3.0, False, math.nan, math.nan,
                        MissionItem.CameraAction.NONE, math.nan, math.nan, 1.0, math.nan,
                        math.nan, MissionItem.VehicleAction.NONE)
@@ -78,7 +72,7 @@ async def test_leaving_the_inclusion_polygon_takes_gf_action_hold(sim_factory):
             system)
         texts = Sampler(telemetry.subscribe_status_text())
         try:
-            square = [Point(*_latlon(n, e)) for n, e in
+            square = [Point(*latlon_of(n, e)) for n, e in
                       [(-FENCE_N, -FENCE_N), (-FENCE_N, FENCE_N), (FENCE_N, FENCE_N),
                        (FENCE_N, -FENCE_N)]]
             await fence.upload_geofence(GeofenceData([Polygon(square, FenceType.INCLUSION)], []))
@@ -120,13 +114,6 @@ async def test_leaving_the_inclusion_polygon_takes_gf_action_hold(sim_factory):
             _destroy(action, telemetry, fence, mission, offboard)
 
 
-def _rally(seq: int, north: float, east: float, alt_m: float) -> mission_raw.MissionItem:
-    lat, lon = _latlon(north, east)
-    # frame 6 GLOBAL_RELATIVE_ALT_INT, command 5100 NAV_RALLY_POINT, mission type 2 rally
-    return mission_raw.MissionItem(seq, 6, 5100, 0, 1, 0.0, 0.0, 0.0, 0.0,
-                                   int(round(lat * 1e7)), int(round(lon * 1e7)), alt_m, 2)
-
-
 async def test_return_lands_at_the_rally_point_not_at_home(sim_factory):
     sim = sim_factory(speed=SPEED)
     async with connect(sim.url) as (_sdk, system, _h):
@@ -134,7 +121,8 @@ async def test_return_lands_at_the_rally_point_not_at_home(sim_factory):
             system)
         try:
             rally = (20.0, 10.0)
-            await raw.upload_rally_points([_rally(0, *rally, 0.0), _rally(1, -25.0, 0.0, 0.0)])
+            await raw.upload_rally_points([rally_point(0, *rally, 0.0),
+                                           rally_point(1, -25.0, 0.0, 0.0)])
             await _take_off(action, telemetry)
             lat, lon, alt = ned_to_geodetic(PX4_SITL_HOME, 20.0, 0.0, -3.0)
             await action.goto_location(lat, lon, alt, float("nan"))

@@ -10,41 +10,25 @@ from __future__ import annotations
 
 import math
 
-from client_kit import connect, first, truth_ned
+from client_kit import connect, first, latlon_of, rally_point, truth_ned
 from mavsdk.asyncio.plugins.action import ActionAsync
 from mavsdk.asyncio.plugins.geofence import GeofenceAsync
 from mavsdk.asyncio.plugins.info import InfoAsync
 from mavsdk.asyncio.plugins.mission import MissionAsync
 from mavsdk.asyncio.plugins.mission_raw import MissionRawAsync
 from mavsdk.asyncio.plugins.telemetry import TelemetryAsync
-from mavsdk.plugins import mission_raw
 from mavsdk.plugins.geofence import FenceType, GeofenceData, Point, Polygon
 from mavsdk.plugins.mission import MissionItem, MissionPlan
-
-from contract.geodetic import ned_to_geodetic
-from sim_bridge.mavlink.config import PX4_SITL_HOME
 
 SPEED = 3.0
 
 
-def _latlon(north: float, east: float) -> tuple[float, float]:
-    lat, lon, _ = ned_to_geodetic(PX4_SITL_HOME, north, east, 0.0)
-    return lat, lon
-
-
 def _item(north: float, east: float, alt_m: float,
           action=MissionItem.VehicleAction.NONE) -> MissionItem:
-    lat, lon = _latlon(north, east)
+    lat, lon = latlon_of(north, east)
     return MissionItem(lat, lon, alt_m, 3.0, False, math.nan, math.nan,
                        MissionItem.CameraAction.NONE, math.nan, math.nan, 1.0, math.nan,
                        math.nan, action)
-
-
-def _rally(seq: int, north: float, east: float, alt_m: float) -> mission_raw.MissionItem:
-    lat, lon = _latlon(north, east)
-    # frame 6 GLOBAL_RELATIVE_ALT_INT, command 5100 NAV_RALLY_POINT, mission type 2 rally
-    return mission_raw.MissionItem(seq, 6, 5100, 0, 1, 0.0, 0.0, 0.0, 0.0,
-                                   int(round(lat * 1e7)), int(round(lon * 1e7)), alt_m, 2)
 
 
 async def test_mission_with_fence_and_rally_uploaded_downloaded_and_flown(sim_factory):
@@ -57,13 +41,13 @@ async def test_mission_with_fence_and_rally_uploaded_downloaded_and_flown(sim_fa
         version = await InfoAsync(system).get_version()
         assert version.flight_sw_git_hash.strip("0"), version
         # geofence: a 40 m square inclusion polygon around home
-        square = [Point(*_latlon(n, e)) for n, e in [(-20, -20), (-20, 20), (20, 20), (20, -20)]]
+        square = [Point(*latlon_of(n, e)) for n, e in [(-20, -20), (-20, 20), (20, 20), (20, -20)]]
         await fence.upload_geofence(GeofenceData([Polygon(square, FenceType.INCLUSION)], []))
         got = await fence.download_geofence()
         assert len(got.polygons) == 1 and len(got.polygons[0].points) == 4
         assert abs(got.polygons[0].points[2].latitude_deg - square[2].latitude_deg) < 1e-7
         # rally points
-        rally = [_rally(0, 10.0, 10.0, 5.0), _rally(1, -10.0, 5.0, 5.0)]
+        rally = [rally_point(0, 10.0, 10.0, 5.0), rally_point(1, -10.0, 5.0, 5.0)]
         await raw.upload_rally_points(rally)
         back = await raw.download_rallypoints()
         assert [(r.x, r.y, r.command) for r in back] == [(r.x, r.y, r.command) for r in rally]
