@@ -31,7 +31,6 @@ import json
 import logging
 import math
 import threading
-import time
 from collections import deque
 from collections.abc import AsyncIterator, Callable
 from typing import Any
@@ -63,6 +62,7 @@ from gcs.offboard.guidance.range_scan import RangeScan
 from gcs.offboard.mavsdk_lifetime import destroy_mavsdk, destroy_plugins
 from gcs.offboard.radio_status import radio_status_messages
 from gcs.offboard.range_mavsdk import MavsdkRangeReader
+from gcs.offboard.real_clock import RealClock
 from gcs.offboard.snapshot_parts import gps_from_fields, radio_from_fields, snapshot_from_parts
 from gcs.offboard.vehicle import Clock, VehicleConnectError, VehicleError
 
@@ -80,52 +80,6 @@ def _deg(rad: float) -> float:
 
 def _finite_or_none(x: float) -> float | None:
     return float(x) if x is not None and math.isfinite(x) else None
-
-
-class RealClock:
-    """Wall-clock time, optionally scaled by ``speed`` (a simulator running K x real time).
-
-    ``now()`` is ``speed`` x monotonic seconds since construction; ``sleep(dt)`` sleeps
-    ``dt / speed`` real seconds. Monitors run in a daemon thread, so they keep running
-    while the event loop is blocked or the guidance task is dead.
-    """
-
-    def __init__(self, speed: float = 1.0):
-        if not speed > 0.0:
-            raise ValueError(f"clock speed must be > 0, got {speed}")
-        self.speed = float(speed)
-        self._t0 = time.monotonic()
-
-    def now(self) -> float:
-        return (time.monotonic() - self._t0) * self.speed
-
-    async def sleep(self, dt_s: float) -> None:
-        await asyncio.sleep(max(dt_s, 0.0) / self.speed)
-
-    async def sleep_until(self, t_s: float) -> None:
-        dt = t_s - self.now()
-        if dt > 0.0:
-            await asyncio.sleep(dt / self.speed)
-        else:
-            await asyncio.sleep(0)
-
-    def start_monitor(self, period_s: float, check: Callable[[float], None]) -> Callable[[], None]:
-        stop = threading.Event()
-        real_period = max(period_s / self.speed, 0.001)
-
-        def run() -> None:
-            while not stop.wait(real_period):
-                check(self.now())
-
-        thread = threading.Thread(target=run, name="gcs-guidance-watchdog", daemon=True)
-        thread.start()
-
-        def stop_monitor() -> None:
-            stop.set()
-            if thread is not threading.current_thread():
-                thread.join(timeout=2.0)
-
-        return stop_monitor
 
 
 class MavsdkVehicle:
