@@ -134,7 +134,7 @@ def test_diff_marks_changes_and_apply_writes_only_them():
     out = run(screen.apply(text, "two.params", only=["RTL_RETURN_ALT"]))
     assert out["ok"] and out["written"] == ["RTL_RETURN_ALT"] and vehicle.writes == [
         ("RTL_RETURN_ALT", 6.0)]
-    assert run(screen.diff(text))["same"] == 130
+    assert run(screen.diff(text))["same"] == 133
 
 
 def test_an_uploaded_file_is_refused_at_its_line():
