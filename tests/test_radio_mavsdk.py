@@ -21,7 +21,7 @@ from mavsdk.plugins.offboard import VelocityNedYaw
 from bench.radio_kit import SerialSimulator
 from gcs.offboard.link_budget import TxbufBackoff, link_budget
 from gcs.offboard.link_budget_mavsdk import apply_stream_plan, follow_radio_status, radio_system
-from gcs.offboard.mavsdk_lifetime import destroy_mavsdk
+from gcs.offboard.mavsdk_lifetime import destroy_mavsdk, destroy_plugins
 from sim_bridge.radio_link import RadioLinkConfig
 from sim_bridge.radio_process import RadioEmulatorProcess
 
@@ -100,8 +100,8 @@ async def _fly_and_measure(mavsdk, emu, budget) -> None:
         if health.is_armable and health.is_local_position_ok:
             break
     await health_updates.aclose()
-    await ActionAsync(system).arm()
-    offboard = OffboardAsync(system)
+    action, offboard = ActionAsync(system), OffboardAsync(system)
+    await action.arm()
 
     async def setpoints(seconds: float, down_m_s: float = -0.3) -> None:  # ground loop, 10 Hz
         t_end = time.monotonic() + seconds
@@ -126,6 +126,7 @@ async def _fly_and_measure(mavsdk, emu, budget) -> None:
     follower.cancel()
     with contextlib.suppress(asyncio.CancelledError):
         await follower
+    destroy_plugins(telemetry, action, offboard)  # before the instance: mavsdk_lifetime
 
     print(
         f"downlink {down_b_s:.0f} B/s, uplink {up_b_s:.0f} B/s, LPN {lpn_updates / elapsed:.1f} Hz"
