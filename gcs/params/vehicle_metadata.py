@@ -24,6 +24,8 @@ log = logging.getLogger(__name__)
 
 AUTOPILOT_COMPID = 1
 FETCH_TIMEOUT_S = 20.0
+POLL_S = 0.1  # [s] between get_metadata queries while the download runs
+FINAL_RESULTS = ("UNSUPPORTED", "DENIED", "NO_SYSTEM")  # answers that will not change
 
 
 async def fetch_vehicle_metadata(system: Any, timeout_s: float = FETCH_TIMEOUT_S) -> MetadataSet:
@@ -37,36 +39,40 @@ async def fetch_vehicle_metadata(system: Any, timeout_s: float = FETCH_TIMEOUT_S
         MetadataType,
     )
 
+    # Polled, not subscribed: MAVSDK can still deliver a queued metadata-available callback
+    # after the unsubscribe has released its ctypes trampoline, and the call then jumps into
+    # freed memory (a fresh-clone run segfaulted so, in c_callback, while this function
+    # destroyed the plugin). get_metadata is a plain query that answers at once.
+    # The deadline is checked between queries rather than by cancelling one, so no MAVSDK
+    # call is still running on an executor thread when the plugin is destroyed.
     plugin = ComponentMetadataAsync(system)
-    updates = plugin.subscribe_metadata_available()
-
-    async def wait() -> str | None:
-        await plugin.request_autopilot_component()
-        async for update in updates:
-            if update.compid != AUTOPILOT_COMPID:
-                continue
-            if update.type == MetadataType.PARAMETER:
-                return update.json_metadata
-            if update.type == MetadataType.ALL_COMPLETED:
-                break
-        with contextlib.suppress(ComponentMetadataError):
-            data = await plugin.get_metadata(AUTOPILOT_COMPID, MetadataType.PARAMETER)
-            return data.json_metadata or None
-        return None
-
+    loop = asyncio.get_running_loop()
+    deadline = loop.time() + timeout_s
+    raw: str | None = None
+    last = "no answer"
     try:
-        raw = await asyncio.wait_for(wait(), timeout_s)
-    except TimeoutError:
-        raise MetadataError(f"no parameter metadata from the vehicle within {timeout_s:g} s"
-                            ) from None
-    except ComponentMetadataError as exc:
-        raise MetadataError(f"component metadata request failed: {exc}") from None
+        await plugin.request_autopilot_component()
+        while True:
+            try:
+                data = await plugin.get_metadata(AUTOPILOT_COMPID, MetadataType.PARAMETER)
+            except ComponentMetadataError as exc:
+                last = exc.result.name
+                if last in FINAL_RESULTS:
+                    break
+            else:
+                if data.json_metadata:
+                    raw = data.json_metadata
+                    break
+                last = "empty"
+            if loop.time() >= deadline:
+                raise MetadataError(f"no parameter metadata from the vehicle within "
+                                    f"{timeout_s:g} s (last answer: {last})")
+            await asyncio.sleep(POLL_S)
     finally:
-        with contextlib.suppress(Exception):
-            await updates.aclose()
         plugin.destroy()  # now, while the system is alive (gcs.offboard.mavsdk_lifetime)
     if not raw:
-        raise MetadataError("the vehicle serves no parameter metadata (COMPONENT_METADATA)")
+        raise MetadataError("the vehicle serves no parameter metadata (COMPONENT_METADATA: "
+                            f"{last})")
     params = await asyncio.to_thread(parse_px4_metadata, raw)
     return MetadataSet(params, "vehicle", f"COMPONENT_METADATA: {len(params)} parameters")
 
