@@ -49,6 +49,7 @@ from sim_bridge.control.cascade import Cascade, param_value
 from sim_bridge.control.flight_tasks import FlightTask, TaskContext
 from sim_bridge.control.mixer import HexaMixer
 from sim_bridge.jsbsim_model import JSBSimHexa, unit_quat_from_euler
+from sim_bridge.sih_plant import PlantFactory
 from sim_bridge.world import World
 
 log = logging.getLogger(__name__)
@@ -97,14 +98,17 @@ class SimCore:
         world: World | None = None,
         seed: int = 0,
         physics_hz: float = 400.0,
+        plant: PlantFactory | None = None,
     ):
+        """`plant`: builds the physics from (spec, physics_hz) instead of the vehicle's
+        JSBSim model, e.g. PX4's SIH equations (`sim_bridge.sih_plant.sih_plant_factory`)."""
         self.vehicle = vehicle
         self.spec: VehicleSpec = load_vehicle_spec(vehicle)
         self.params: ParamSet = params if params is not None else load_vehicle_params(vehicle)
         self.world: World = world if world is not None else World()
         self.seed = int(seed)
         self.physics_hz = float(physics_hz)
-        self._fdm = JSBSimHexa(self.spec, physics_hz)
+        self._fdm = (plant if plant is not None else JSBSimHexa)(self.spec, physics_hz)
         self.dt_s = self._fdm.dt_s
         self._outer_div = max(1, round(physics_hz / OUTER_HZ))
         self._att_div = max(1, round(physics_hz / ATTITUDE_HZ))

@@ -30,6 +30,7 @@ PURE_FOLDERS = (
 PURE_FILES = (
     "sim_bridge/autopilot/geofence.py",  # fence areas and PX4's point-in-area tests
     "sim_bridge/autopilot/rtl_destination.py",  # home or rally point, as PX4's rtl.cpp chooses
+    "sim_bridge/sih_plant.py",  # PX4's SIH multirotor equations, the reference plant
 )
 """Pure modules in rooms that are not: plain data in and out."""
 

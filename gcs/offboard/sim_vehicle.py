@@ -52,6 +52,7 @@ from sim_bridge.autopilot import Autopilot
 from sim_bridge.core import SimCore
 from sim_bridge.sensors.rig import RangeFrame, distance_sensor_fields, obstacle_distance_fields
 from sim_bridge.sensors.suite import SensorSuite
+from sim_bridge.sih_plant import PlantFactory
 
 log = logging.getLogger(__name__)
 
@@ -193,11 +194,13 @@ class SimClock:
 class SimVehicle:
     """The Vehicle protocol over an in-process SimCore + Autopilot (see the module docstring).
 
-    vehicle / params / world / seed / physics_hz: passed to SimCore (world: a
-    sim_bridge.world.World or None); origin: geodetic origin of the local frame;
-    telemetry_rate_hz: position/attitude sample rate; heartbeat_hz: mode/armed/landed rate;
-    chunk_steps: physics steps per autopilot tick. ``core`` and ``autopilot`` are public for
-    scenarios and tests (e.g. a "pilot" changing the mode: ``autopilot.hold(now)``);
+    vehicle / params / world / seed / physics_hz / plant: passed to SimCore (world: a
+    sim_bridge.world.World or None; plant: None for the JSBSim airframe, or a factory such as
+    PX4's SIH equations, sim_bridge.sih_plant.sih_plant_factory); origin: geodetic origin of the
+    local frame; telemetry_rate_hz: position/attitude sample rate; heartbeat_hz:
+    mode/armed/landed rate; chunk_steps: physics steps per autopilot tick. ``core`` and
+    ``autopilot`` are public for scenarios and tests (e.g. a "pilot" changing the mode:
+    ``autopilot.hold(now)``);
     ``telemetry_outages``: [t0, t1) windows [s] in which no position sample arrives (a link
     outage as the GCS sees it; the vehicle flies on). ``link_outages``: [t0, t1) windows [s]
     in which the link carries nothing either way (see the module docstring).
@@ -214,8 +217,10 @@ class SimVehicle:
         telemetry_rate_hz: float = 50.0,
         heartbeat_hz: float = 1.0,
         chunk_steps: int = 4,
+        plant: PlantFactory | None = None,
     ):
         self.vehicle_name = vehicle
+        self._plant = plant  # None: the vehicle's JSBSim model (SimCore's `plant`)
         self._world = world
         self._seed = seed
         self._physics_hz = float(physics_hz)
@@ -267,6 +272,7 @@ class SimVehicle:
                 world=self._world,
                 seed=self._seed,
                 physics_hz=self._physics_hz,
+                plant=self._plant,
             )
             self.autopilot = Autopilot(self.core, self.core.params, self._origin)
             self.sensors = SensorSuite(self.core.world, self.core.spec.radius_m, self._seed)

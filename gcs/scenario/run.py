@@ -26,6 +26,10 @@ from gcs.scenario.model import Scenario
 from gcs.scenario.runner_flight import ScenarioRunError
 from gcs.scenario.trace import Trace
 
+# a SimCore physics factory (spec, physics_hz) -> plant, e.g. sim_bridge.sih_plant's; typed
+# loosely here: the scenario runner reaches the simulator only through its in-process drivers
+PlantFactory = Callable[[Any, float], Any]
+
 log = logging.getLogger(__name__)
 
 ProgressFn = Callable[[float, str], None]
@@ -77,8 +81,11 @@ def run_context(scenario: Scenario) -> RunContext:
 
 
 def fly(scenario: Scenario, controller: str, transport: str, seed: int,
-        progress: ProgressFn | None = None) -> Trace:
-    """Fly one run and return its trace (ScenarioRunError if it cannot be flown)."""
+        progress: ProgressFn | None = None, plant: PlantFactory | None = None) -> Trace:
+    """Fly one run and return its trace (ScenarioRunError if it cannot be flown).
+
+    `plant`: in-process only, the physics instead of the vehicle's JSBSim model (PX4's SIH
+    equations: sim_bridge.sih_plant.sih_plant_factory)."""
     if controller not in scenario.controllers:
         raise ScenarioRunError(f"scenario {scenario.name!r} does not list controller "
                                f"{controller!r} (it lists {', '.join(scenario.controllers)})")
@@ -86,6 +93,8 @@ def fly(scenario: Scenario, controller: str, transport: str, seed: int,
         raise ScenarioRunError(f"scenario {scenario.name!r} does not list transport "
                                f"{transport!r} (it lists {', '.join(scenario.transports)})")
     if transport == "mavlink":
+        if plant is not None:
+            raise ScenarioRunError("another plant than the JSBSim airframe is in-process only")
         if controller == "geometric":
             raise ScenarioRunError("the geometric controller sends thrust and moments straight "
                                    "to the mixer: in-process only (MAVLink carries velocity, "
@@ -96,17 +105,18 @@ def fly(scenario: Scenario, controller: str, transport: str, seed: int,
     if controller == "geometric":
         from gcs.scenario.sim_adapter import fly_geometric
 
-        return fly_geometric(scenario, seed, progress)
-    return asyncio.run(_fly_inprocess(scenario, controller, seed, progress))
+        return fly_geometric(scenario, seed, progress, plant)
+    return asyncio.run(_fly_inprocess(scenario, controller, seed, progress, plant))
 
 
 async def _fly_inprocess(scenario: Scenario, controller: str, seed: int,
-                         progress: ProgressFn | None) -> Trace:
+                         progress: ProgressFn | None, plant: PlantFactory | None) -> Trace:
     from gcs.offboard.sim_vehicle import SimVehicle
     from gcs.scenario.runner_flight import fly_with_runner
     from gcs.scenario.sim_adapter import SimHooks
 
-    vehicle = SimVehicle(vehicle=scenario.vehicle, world=scenario.world, seed=seed)
+    vehicle = SimVehicle(vehicle=scenario.vehicle, world=scenario.world, seed=seed,
+                         plant=plant)
     try:
         return await fly_with_runner(scenario, controller, vehicle, SimHooks(vehicle),
                                      progress=progress)
@@ -116,12 +126,14 @@ async def _fly_inprocess(scenario: Scenario, controller: str, seed: int,
 
 def run_scenario(scenario: Scenario, controller: str, transport: str = "inprocess",
                  seed: int | None = None, out_dir: str | Path | None = None,
-                 plots: bool = True, progress: ProgressFn | None = None) -> RunResult:
-    """Fly, measure, check and (with ``out_dir``) write one run's outputs."""
+                 plots: bool = True, progress: ProgressFn | None = None,
+                 plant: PlantFactory | None = None) -> RunResult:
+    """Fly, measure, check and (with ``out_dir``) write one run's outputs (`plant`: see
+    `fly`)."""
     seed = scenario.seed if seed is None else int(seed)
     wall0 = time.perf_counter()
     try:
-        trace = fly(scenario, controller, transport, seed, progress)
+        trace = fly(scenario, controller, transport, seed, progress, plant)
     except ScenarioRunError as exc:
         return RunResult(scenario.name, controller, transport, seed, {}, [], False,
                          time.perf_counter() - wall0, error=str(exc))

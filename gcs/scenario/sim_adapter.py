@@ -53,6 +53,7 @@ from gcs.scenario.runner_flight import ScenarioRunError
 from gcs.scenario.schedule import apply, timeline
 from gcs.scenario.trace import Trace, TraceBuilder
 from sim_bridge.core import OUTER_HZ, SimCore
+from sim_bridge.sih_plant import PlantFactory
 from sim_bridge.world import World, WorldError, load_world, world_from_dict
 
 __all__ = [
@@ -161,12 +162,13 @@ def tracked_velocity(ctrl: Any, sp: Setpoint | None) -> Any:
     return vel if vel is not None else ctrl.tracked_vel_ned_m_s
 
 
-def fly_geometric(scenario: Scenario, seed: int, progress: ProgressFn | None = None) -> Trace:
+def fly_geometric(scenario: Scenario, seed: int, progress: ProgressFn | None = None,
+                  plant: PlantFactory | None = None) -> Trace:
     """Fly ``scenario`` with the geometric controller (f, M to the mixer), lockstep on the
-    direct in-process driver (gcs.offboard.inprocess)."""
+    direct in-process driver (gcs.offboard.inprocess); `plant` as SimCore's."""
     mission = scenario.mission
     path = compile_path(mission)
-    core = SimCore(scenario.vehicle, world=scenario.world, seed=seed)
+    core = SimCore(scenario.vehicle, world=scenario.world, seed=seed, plant=plant)
     builder = TraceBuilder()
     seen = [0]
     start = np.array(path.start_point, dtype=float)
