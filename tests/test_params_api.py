@@ -82,4 +82,4 @@ def test_reference_must_be_a_known_vehicle(client: TestClient):
     assert r.status_code == 422
     assert "known: custom_hexa, typhoon_h480" in r.json()["detail"][0]["msg"]
     r = client.post("/api/params/reference", json={"vehicle": "custom_hexa"}, headers=AUTH)
-    assert r.status_code == 200 and r.json()["count"] == 134
+    assert r.status_code == 200 and r.json()["count"] == 140

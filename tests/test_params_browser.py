@@ -116,7 +116,7 @@ def test_search_edit_refuse_armed_and_diff_in_chromium(server: Server, tmp_path:
         page.set_input_files("#params-file", str(upload))
         page.wait_for_selector("#params-diff tr[data-name='MPC_XY_CRUISE'][data-status='changed']")
         # the two values changed on this vehicle: MPC_XY_CRUISE and COM_DISARM_PRFLT
-        assert page.text_content("#params-diff h3") == "changed.params: 132 equal, 2 different"
+        assert page.text_content("#params-diff h3") == "changed.params: 138 equal, 2 different"
         assert page.locator("#params-diff tr[data-status='changed']").count() == 2
         assert "3.5 m/s" in page.inner_text("#params-diff tr[data-name='MPC_XY_CRUISE']")
         page.wait_for_selector("#params-groups tr.changed[data-name='MPC_XY_CRUISE']")

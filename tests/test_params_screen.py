@@ -68,14 +68,14 @@ def refused(coro) -> ScreenError:
 def test_listing_has_metadata_groups_markers_and_unknowns():
     screen, _, _ = make(extra=True)
     out = run(screen.listing())
-    assert out["metadata"]["source"] == "vehicle" and out["count"] == 135
+    assert out["metadata"]["source"] == "vehicle" and out["count"] == 141
     by = {r["name"]: r for r in out["params"]}
     cruise = by["MPC_XY_CRUISE"]
     assert (cruise["value"], cruise["units"], cruise["min"], cruise["max"]) == (3.0, "m/s", 3, 20)
     assert cruise["non_default"] and cruise["group"] == "Multicopter Position Control"
     unknown = by["XX_NEW_PARAM"]  # shown, not hidden
     assert not unknown["known"] and unknown["group"] == "Unknown" and unknown["value"] == 7
-    assert out["groups"]["Unknown"] == 1 and sum(out["groups"].values()) == 135
+    assert out["groups"]["Unknown"] == 1 and sum(out["groups"].values()) == 141
 
 
 @pytest.mark.parametrize(("name", "value", "why"), [
@@ -122,7 +122,7 @@ def test_diff_marks_changes_and_apply_writes_only_them():
     text = _file(lambda t: t.replace("MPC_XY_CRUISE\t3.0\t9", "MPC_XY_CRUISE\t3.5\t9")
                  .replace("RTL_RETURN_ALT\t5.0\t9", "RTL_RETURN_ALT\t6.0\t9"))
     d = run(screen.diff(text, "two.params"))
-    assert d["same"] == 132 and [(r["name"], r["status"], r["file"], r["vehicle"])
+    assert d["same"] == 138 and [(r["name"], r["status"], r["file"], r["vehicle"])
                                  for r in d["rows"]] == [
         ("MPC_XY_CRUISE", "changed", 3.5, 3.0), ("RTL_RETURN_ALT", "changed", 6.0, 5.0)]
     rows = {r["name"]: r for r in run(screen.listing())["params"]}
@@ -134,7 +134,7 @@ def test_diff_marks_changes_and_apply_writes_only_them():
     out = run(screen.apply(text, "two.params", only=["RTL_RETURN_ALT"]))
     assert out["ok"] and out["written"] == ["RTL_RETURN_ALT"] and vehicle.writes == [
         ("RTL_RETURN_ALT", 6.0)]
-    assert run(screen.diff(text))["same"] == 133
+    assert run(screen.diff(text))["same"] == 139
 
 
 def test_an_uploaded_file_is_refused_at_its_line():

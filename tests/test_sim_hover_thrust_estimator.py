@@ -68,3 +68,15 @@ def test_estimate_stays_within_mpc_thr_hover_plus_minus_hte_thr_range():
     hte = _estimator(HTE_THR_RANGE=0.05)
     _fly(hte, 0.15, 0.15, 20.0)  # true hover far below MPC_THR_HOVER 0.3
     assert hte.hover_thrust == pytest.approx(0.25)
+
+
+def test_hte_parameters_are_vehicle_parameters_with_px4_defaults():
+    # PX4's hover_thrust_estimator_params.yaml: the estimator's defaults and the parameter
+    # metadata a client sees are the same numbers, and both vehicle files carry them
+    from airframe.param_meta import PARAM_META
+    from airframe.params import load_vehicle_params
+
+    for name, default in HTE_DEFAULTS.items():
+        assert PARAM_META[name].default == default, name
+        for vehicle in ("custom_hexa", "typhoon_h480"):
+            assert load_vehicle_params(vehicle).get(name) == default, (vehicle, name)
