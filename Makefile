@@ -32,13 +32,14 @@ run: $(VENV)/.installed
 lint: $(STAMP)
 	$(VENV)/bin/ruff check .
 
-# Two passes (docs/testing.md): everything else, then the tests that measure the wall clock
-# (marker realtime) and the browser ones, serially. Both passes run; the target fails if
-# either does. Figures for make bench: out/test-*.xml, out/test-wall.json.
-# TEST_WORKERS=2 runs the first pass on two pytest-xdist workers: not the default until it is
-# shown stable on a quiet 2-core machine (docs/testing.md, "Parallel").
-TEST_SERIAL_MARKS := realtime or browser
-TEST_WORKERS ?= 0
+# Two passes (docs/testing.md). Pass 1: the tests that never wait on the wall clock (pure,
+# lockstep in-process flights, parsers, web API in lockstep) on TEST_WORKERS pytest-xdist
+# workers (2: this machine's cores). Pass 2, serially: whatever a second worker beside it could
+# starve: the MAVLink wire tests (a simulator child paced at K x wall clock; marker mavlink),
+# the wall-clock measurements (realtime) and Chromium (browser). Both passes run; the target
+# fails if either does. Figures for make bench: out/test-*.xml, out/test-wall.json.
+TEST_SERIAL_MARKS := realtime or browser or mavlink
+TEST_WORKERS ?= 2
 test: setup-dev
 	$(VENV)/bin/ruff check .
 	@mkdir -p out
@@ -46,7 +47,7 @@ test: setup-dev
 	$(VENV)/bin/pytest -q -rs -n $(TEST_WORKERS) --dist worksteal -m "not ($(TEST_SERIAL_MARKS))" \
 		--junitxml=out/test-parallel.xml || rc=$$?; \
 	$(VENV)/bin/pytest -q -rs -p no:xdist -m "$(TEST_SERIAL_MARKS)" \
-		--junitxml=out/test-realtime.xml || { r=$$?; [ $$rc -ne 0 ] || rc=$$r; }; \
+		--junitxml=out/test-serial.xml || { r=$$?; [ $$rc -ne 0 ] || rc=$$r; }; \
 	echo "{\"wall_s\": $$(( $$(date +%s) - t0 )), \"exit\": $$rc}" > out/test-wall.json; \
 	cat out/test-wall.json; exit $$rc
 

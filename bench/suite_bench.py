@@ -3,8 +3,8 @@
     python -m bench.suite_bench [--json] [--junit FILE ...] [--top N]
 
 ``make test`` writes one JUnit XML file per pass (``out/test-parallel.xml``: everything not
-marked ``realtime``, on two xdist workers; ``out/test-realtime.xml``: the ``realtime`` set,
-serially) and the wall time of the whole target (``out/test-wall.json``). This reads those
+marked ``realtime``, ``browser`` or ``mavlink``, on two xdist workers; ``out/test-serial.xml``:
+those, serially) and the wall time of the whole target (``out/test-wall.json``). This reads those
 files (or the ones given) rather than running the suite again: ``make bench`` stays minutes
 shorter, and the figures are the ones of the run that was judged.
 
@@ -28,7 +28,7 @@ from typing import Any
 from gcs.cli.output import emit_json
 
 OUT = Path(__file__).resolve().parent.parent / "out"
-DEFAULT_JUNIT = (OUT / "test-parallel.xml", OUT / "test-realtime.xml")
+DEFAULT_JUNIT = (OUT / "test-parallel.xml", OUT / "test-serial.xml")
 WALL_FILE = OUT / "test-wall.json"
 TOP = 10
 

@@ -6,11 +6,12 @@ is reproducible. ``make fuzz`` selects the profile ``fuzz``: fresh random exampl
 more of them, to look for new failures; anything it finds is fixed and pinned as a named
 example in the test it came from.
 
-``make test`` runs in two passes (docs/testing.md): everything not marked ``realtime`` on two
-pytest-xdist workers, then the ``realtime`` set serially. A ``realtime`` test measures the wall
-clock (a rate, a timeout, a radio's bytes per second), so it must not share the two cores with
-another test: collected inside an xdist worker it is skipped with a reason, never run
-starved.
+``make test`` runs in two passes (docs/testing.md): everything not marked ``realtime``,
+``mavlink`` or ``browser`` on two pytest-xdist workers, then those serially. A ``realtime``
+test measures the wall clock (a rate, a timeout, a radio's bytes per second) and a ``mavlink``
+test flies a simulator child paced at K x the wall clock with the vehicle's link timers on the
+wall clock, so neither may share the two cores with another test: collected inside an xdist
+worker it is skipped with a reason, never run starved.
 
 Every test's CPU seconds (this process plus the children it reaped: simulators, CLIs) go into
 its report as the user property ``cpu_s`` (so into ``--junitxml``); wall figures on a shared
@@ -36,6 +37,10 @@ REALTIME_IN_WORKER = (
     "realtime: measures the wall clock, so it runs in make test's serial pass "
     "(pytest -m realtime), never beside another xdist worker"
 )
+MAVLINK_IN_WORKER = (
+    "mavlink: a simulator child paced at K x the wall clock, so it runs in make test's serial "
+    "pass (pytest -m mavlink), never beside another xdist worker"
+)
 
 
 def _cpu_s() -> float:
@@ -59,18 +64,21 @@ node id (prefix) until their own files carry the marker."""
 
 @pytest.hookimpl(tryfirst=True)  # before -m deselects by marker
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
-    in_worker = bool(os.environ.get("PYTEST_XDIST_WORKER"))
-    skip = pytest.mark.skip(reason=REALTIME_IN_WORKER)
     for item in items:
         if item.nodeid.startswith(REALTIME_ELSEWHERE):
             item.add_marker(pytest.mark.realtime)
-        if in_worker and item.get_closest_marker("realtime") is not None:
-            item.add_marker(skip)
 
 
 @pytest.hookimpl(hookwrapper=True)
 def pytest_runtest_setup(item: pytest.Item):
     item.stash[_CPU0] = _cpu_s()
+    # checked here, not at collection: every conftest (tests/clients/ marks its own) has
+    # added its markers by now
+    if os.environ.get("PYTEST_XDIST_WORKER"):
+        if item.get_closest_marker("realtime") is not None:
+            pytest.skip(REALTIME_IN_WORKER)
+        if item.get_closest_marker("mavlink") is not None:
+            pytest.skip(MAVLINK_IN_WORKER)
     yield
 
 
