@@ -36,6 +36,7 @@ from collections.abc import Callable
 from typing import Any
 
 from airframe.spec import GRAVITY_M_S2, VehicleSpec
+from contract.frames import quat_dcm_z, quat_mul
 
 # builds a plant (JSBSimHexa, SihPlant: what SimCore steps) from (spec, physics_hz)
 PlantFactory = Callable[[VehicleSpec, float], Any]
@@ -59,26 +60,6 @@ def sih_plant_factory(drag_at_m_s: float) -> PlantFactory:
     def build(spec: VehicleSpec, physics_hz: float) -> SihPlant:
         return SihPlant(spec, physics_hz, kdv_n_per_m_s=secant_drag_n_per_m_s(spec, drag_at_m_s))
     return build
-
-
-def _mul(a: tuple, b: tuple) -> tuple[float, float, float, float]:
-    aw, ax, ay, az = a
-    bw, bx, by, bz = b
-    return (aw * bw - ax * bx - ay * by - az * bz,
-            aw * bx + ax * bw + ay * bz - az * by,
-            aw * by - ax * bz + ay * bw + az * bx,
-            aw * bz + ax * by - ay * bx + az * bw)
-
-
-def _rotate(q: tuple, v: tuple) -> tuple[float, float, float]:
-    """Body vector v expressed in NED for the body-to-NED attitude q (w, x, y, z)."""
-    w, x, y, z = q
-    vx, vy, vz = v
-    # v + 2 w (u x v) + 2 u x (u x v), u = (x, y, z)
-    cx, cy, cz = y * vz - z * vy, z * vx - x * vz, x * vy - y * vx
-    return (vx + 2.0 * (w * cx + y * cz - z * cy),
-            vy + 2.0 * (w * cy + z * cx - x * cz),
-            vz + 2.0 * (w * cz + x * cy - y * cx))
 
 
 class SihPlant:
@@ -147,7 +128,8 @@ class SihPlant:
         vel = self._vel
         kdv = self.kdv_n_per_m_s
         wind = self._wind
-        fn, fe, fd = _rotate(q, (0.0, 0.0, fz))
+        bz = quat_dcm_z(q)  # the thrust (0, 0, fz) in body FRD, expressed in NED
+        fn, fe, fd = bz[0] * fz, bz[1] * fz, bz[2] * fz
         m = self._mass
         fn -= kdv * (vel[0] - wind[0])
         fe -= kdv * (vel[1] - wind[1])
@@ -172,7 +154,7 @@ class SihPlant:
         if wn > 0.0:
             half = 0.5 * wn * dt
             s = math.sin(half) / wn
-            q = _mul(q, (math.cos(half), w[0] * s, w[1] * s, w[2] * s))
+            q = quat_mul(q, (math.cos(half), w[0] * s, w[1] * s, w[2] * s))
             qn = math.sqrt(sum(c * c for c in q))
             self._q = (q[0] / qn, q[1] / qn, q[2] / qn, q[3] / qn)
         kdw = self.kdw_n_m_per_rad_s
