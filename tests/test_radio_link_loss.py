@@ -144,8 +144,12 @@ async def test_garbage_and_truncated_frames_on_both_lines_stop_neither_mavsdk_no
             await asyncio.sleep(0.1)
         # the uplink carries what a ground loop sends: 10 Hz setpoints (650 B/s)
         streamer = asyncio.create_task(_stream_setpoints(vehicle))
+        # rates over 4 s windows: a 2 s window of a 5 Hz stream on a 5 % lossy link holds
+        # about 10 samples, too few for a 0.8 ratio (a quiet run measured 5.5 Hz before,
+        # 4.3 Hz after in 2 s / 2.5 s windows and failed it, where a 4 s window holds ~20)
+        await asyncio.sleep(1.0)  # the setpoint stream's first datagrams are on their way
         baseline = vehicle.snapshot()
-        await asyncio.sleep(2.0)
+        await asyncio.sleep(4.0)
         before = vehicle.snapshot()
         rng = random.Random(3)
         injected = 0
@@ -159,7 +163,10 @@ async def test_garbage_and_truncated_frames_on_both_lines_stop_neither_mavsdk_no
         # a bogus header makes a MAVLink parser (pymavlink's, PX4's) swallow up to 280 bytes
         # after it: let that much reach the simulator, then everything must decode again
         flushed_s = await _until_delivered(emu, "b_to_a", 2 * 280, timeout_s=10.0)
-        await asyncio.sleep(2.5)  # two or three 1 Hz heartbeats, one may be lost (5 %)
+        # the downlink's parser resynchronised by the flush (the last bogus header's 280 B
+        # are through); a 4 s window holds three or four 1 Hz heartbeats, one may be lost (5 %)
+        resynced = vehicle.snapshot()
+        await asyncio.sleep(4.0)
         after = vehicle.snapshot()
         # the simulator still parses commands, and MAVSDK its acks and the new state
         await vehicle.arm()
@@ -181,7 +188,7 @@ async def test_garbage_and_truncated_frames_on_both_lines_stop_neither_mavsdk_no
     rate = lambda a, b: (b.position_samples - a.position_samples) / (b.t_s - a.t_s)  # noqa: E731
     print(
         f"positions {rate(baseline, before):.1f} Hz before, {rate(before, during):.1f} Hz in the "
-        f"noise, {rate(during, after):.1f} Hz after; heartbeats in the noise "
+        f"noise, {rate(resynced, after):.1f} Hz after; heartbeats in the noise "
         f"{during.heartbeats - before.heartbeats}; 560 B flushed to the simulator in "
         f"{flushed_s:.2f} s"
     )
@@ -191,10 +198,10 @@ async def test_garbage_and_truncated_frames_on_both_lines_stop_neither_mavsdk_no
     # bogus header swallows up to 280 B, ~0.1 s of downlink, so a 1 Hz heartbeat may miss the
     # whole 4 s and MAVSDK call the system lost meanwhile); positions still get through, and
     # afterwards heartbeats and the position rate are back
-    assert after.heartbeats > during.heartbeats
+    assert after.heartbeats > resynced.heartbeats
     assert after.link_ok(LINK_LOST_AFTER_S)
     assert rate(baseline, before) > 1.0  # 10 Hz asked; the 5 Hz default if the request was lost
     assert rate(before, during) > 0.5
-    assert rate(during, after) > 0.8 * rate(baseline, before)
+    assert rate(resynced, after) > 0.8 * rate(baseline, before)
     assert armed and disarmed
     assert emu.error is None
