@@ -396,6 +396,7 @@ class JSBSimHexa:
         self._a_up = 1.0 - math.exp(-self.dt_s / spec.tau_up_s)
         self._a_down = 1.0 - math.exp(-self.dt_s / spec.tau_down_s)
         self._yaw_gain = [spec.km_m * r.spin for r in spec.rotors]
+        self._six = len(spec.rotors) == 6  # `step` takes the unrolled `_step6`
         self.rotor_speed_rad_s = [0.0] * len(spec.rotors)
         self.rotor_thrust_n = [0.0] * len(spec.rotors)
         self.t_s = 0.0
@@ -430,8 +431,81 @@ class JSBSimHexa:
     def step(self, thrust_cmd_n: list[float]) -> None:
         """Advance one physics step with per-rotor thrust commands [N] (clipped to limits).
 
-        The per-step hot path: property setters are bound once in __init__, the axial factor
-        is inlined (the same arithmetic as `axial_thrust_factor`)."""
+        The per-step hot path: six commands on a six-rotor model go through `_step6` (the
+        motor model unrolled), anything else through `step_reference`; the two give the same
+        bits (tests/test_sim_perf_equivalence.py)."""
+        if self._six and len(thrust_cmd_n) == 6:
+            self._step6(thrust_cmd_n)
+        else:
+            self.step_reference(thrust_cmd_n)
+
+    def _step6(self, thrust_cmd_n: list[float]) -> None:
+        """`step_reference` for six rotors, unrolled: per rotor the same operations in the
+        same order (speed command, clip, lag, thrust; speed sum and yaw moment summed from
+        0.0 in rotor order), so the rotor states, the forces JSBSim gets and hence the
+        flight are bit-identical (tests/test_sim_perf_equivalence.py)."""
+        c0, c1, c2, c3, c4, c5 = thrust_cmd_n
+        speeds = self.rotor_speed_rad_s
+        ct = self._ct
+        w_max = self._w_max
+        a_up = self._a_up
+        a_down = self._a_down
+        sqrt = math.sqrt
+        axial = 1.0 - abs(self._get_w_aero()) * _AXIAL_PER_FPS
+        ct_eff = ct * (0.0 if axial < 0.0 else axial)
+        w0, w1, w2, w3, w4, w5 = speeds
+        x = sqrt(c0 / ct) if c0 > 0.0 else 0.0
+        if x > w_max:
+            x = w_max
+        w0 += (x - w0) * (a_up if x > w0 else a_down)
+        x = sqrt(c1 / ct) if c1 > 0.0 else 0.0
+        if x > w_max:
+            x = w_max
+        w1 += (x - w1) * (a_up if x > w1 else a_down)
+        x = sqrt(c2 / ct) if c2 > 0.0 else 0.0
+        if x > w_max:
+            x = w_max
+        w2 += (x - w2) * (a_up if x > w2 else a_down)
+        x = sqrt(c3 / ct) if c3 > 0.0 else 0.0
+        if x > w_max:
+            x = w_max
+        w3 += (x - w3) * (a_up if x > w3 else a_down)
+        x = sqrt(c4 / ct) if c4 > 0.0 else 0.0
+        if x > w_max:
+            x = w_max
+        w4 += (x - w4) * (a_up if x > w4 else a_down)
+        x = sqrt(c5 / ct) if c5 > 0.0 else 0.0
+        if x > w_max:
+            x = w_max
+        w5 += (x - w5) * (a_up if x > w5 else a_down)
+        speeds[:] = (w0, w1, w2, w3, w4, w5)
+        t0 = ct_eff * w0 * w0
+        t1 = ct_eff * w1 * w1
+        t2 = ct_eff * w2 * w2
+        t3 = ct_eff * w3 * w3
+        t4 = ct_eff * w4 * w4
+        t5 = ct_eff * w5 * w5
+        self.rotor_thrust_n[:] = (t0, t1, t2, t3, t4, t5)
+        g0, g1, g2, g3, g4, g5 = self._yaw_gain
+        f0, f1, f2, f3, f4, f5 = self._force_setters
+        f0(t0 * N_TO_LBF)
+        f1(t1 * N_TO_LBF)
+        f2(t2 * N_TO_LBF)
+        f3(t3 * N_TO_LBF)
+        f4(t4 * N_TO_LBF)
+        f5(t5 * N_TO_LBF)
+        self._set_moment((0.0 + g0 * t0 + g1 * t1 + g2 * t2 + g3 * t3 + g4 * t4 + g5 * t5)
+                         * NM_TO_LBFFT)
+        self._set_speed_sum(0.0 + w0 + w1 + w2 + w3 + w4 + w5)
+        self._run()
+        self.t_s += self.dt_s
+
+    def step_reference(self, thrust_cmd_n: list[float]) -> None:
+        """`step` written as a loop over the rotors (any rotor count; a shorter command list
+        leaves the remaining rotors untouched): the reference `_step6` is tested against.
+
+        Property setters are bound once in __init__, the axial factor is inlined (the same
+        arithmetic as `axial_thrust_factor`)."""
         speeds = self.rotor_speed_rad_s
         thrusts = self.rotor_thrust_n
         ct = self._ct
