@@ -186,3 +186,41 @@ def test_unrolled_motor_model_step_is_the_reference_loop_bit_for_bit(vehicle):
         clipped += max(cmd) > m  # a speed command above the rotor limit, clipped
         airborne += not fast.on_ground()
     assert clipped > 100 and 200 < airborne < 1500  # the limit and both ground states
+
+
+def test_checked_position_update_is_the_plain_update_bit_for_bit():
+    """`PositionControl.update_checked` (the cascade's per-tick path) against
+    `set_input_setpoint(TrajectorySetpoint.of(...))` + `update` on random valid inputs:
+    velocity only, position only, both; small and large errors (the velocity limit, the
+    tilt limit and the thrust limits hit), random integrator states and hover thrusts."""
+    from sim_bridge.control.position_control import TrajectorySetpoint
+
+    fast, ref = _cascade("custom_hexa").pc, _cascade("custom_hexa").pc
+    rng = random.Random(23)
+    limited = 0
+    for i in range(3000):
+        big = 8.0 if i % 5 == 0 else 0.5
+        pos = tuple(rng.uniform(-3.0, 3.0) for _ in range(3))
+        vel = tuple(rng.uniform(-2.0, 2.0) for _ in range(3))
+        acc = [rng.uniform(-3.0, 3.0) for _ in range(3)]
+        kind = i % 3
+        pos_sp = [p + rng.uniform(-big, big) for p in pos] if kind != 0 else None
+        vel_sp = [rng.uniform(-big, big) for _ in range(3)] if kind != 1 else None
+        yaw = rng.uniform(-math.pi, math.pi)
+        hover = rng.uniform(0.2, 0.6)
+        if i % 50 == 0:
+            integ = [rng.uniform(-2.0, 2.0) for _ in range(3)]
+            fast.vel_int, ref.vel_int = list(integ), list(integ)
+        for pc in (fast, ref):
+            pc.hover_thrust = hover
+            st = pc.states
+            st.position, st.velocity, st.acceleration, st.yaw = pos, vel, list(acc), yaw
+        ref.set_input_setpoint(TrajectorySetpoint.of(pos_sp, vel_sp, None, yaw))
+        ok_ref = ref.update(0.01)
+        ok_fast = fast.update_checked(0.01, pos_sp, vel_sp, yaw)
+        assert ok_fast == ok_ref
+        assert (fast.pos_sp, fast.vel_sp, fast.acc_sp, fast.thr_sp, fast.vel_int) == (
+            ref.pos_sp, ref.vel_sp, ref.acc_sp, ref.thr_sp, ref.vel_int), i
+        assert (fast.yaw_sp, fast.yawspeed_sp) == (ref.yaw_sp, ref.yawspeed_sp)
+        limited += math.hypot(ref.vel_sp[0], ref.vel_sp[1]) > 0.999 * ref.vel_max_xy
+    assert 100 < limited < 2900  # the horizontal velocity limit exercised, and not only it

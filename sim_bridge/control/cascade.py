@@ -45,6 +45,7 @@ from sim_bridge.control.mixer import HexaMixer
 from sim_bridge.control.position_control import (
     PositionControl,
     TrajectorySetpoint,
+    _vec,
     failsafe_setpoint,
 )
 
@@ -314,10 +315,27 @@ class Cascade:
         states.yaw = yaw_sp_rad
         if pos_sp is None and vel_ff is None and acc_ff is None:
             vel_ff = (0.0, 0.0, 0.0)
-        pc.set_input_setpoint(TrajectorySetpoint.of(pos_sp, vel_ff, acc_ff, yaw_sp_rad))
         if landed:
             pc.reset_integral()
-        self.setpoint_valid = pc.update(dt_s)
+        # the common case (position and/or velocity given in full, no acceleration, finite
+        # states) skips building PX4's trajectory setpoint and its per-axis input check:
+        # `update_checked`, the same control on the same values (a sum of three floats is
+        # finite only when all three are)
+        fast = False
+        if acc_ff is None:
+            isf = math.isfinite
+            ps = None if pos_sp is None else _vec(pos_sp)
+            vs = None if vel_ff is None else _vec(vel_ff)
+            vd = self.vel_dot
+            fast = ((ps is None or (isf(ps[0] + ps[1] + ps[2])
+                                    and isf(pos[0] + pos[1] + pos[2])))
+                    and (vs is None or isf(vs[0] + vs[1] + vs[2]))
+                    and isf(vel[0] + vel[1] + vel[2]) and isf(vd[0] + vd[1] + vd[2]))
+        if fast:
+            self.setpoint_valid = pc.update_checked(dt_s, ps, vs, yaw_sp_rad)
+        else:
+            pc.set_input_setpoint(TrajectorySetpoint.of(pos_sp, vel_ff, acc_ff, yaw_sp_rad))
+            self.setpoint_valid = pc.update(dt_s)
         if not self.setpoint_valid:
             fs = failsafe_setpoint(states)
             fs.yaw = yaw_sp_rad
@@ -430,17 +448,95 @@ class Cascade:
     ) -> list[float]:
         """Rate loop + mixer: rotor thrusts [N] for a rate setpoint and collective [0, 1].
 
-        The per-step path: when no rotor saturates (`HexaMixer.mix_unsaturated`) every axis
-        got what it asked for and no saturation is flagged; otherwise the full desaturation.
-        Bit-identical to `update_rates_reference` (tests/test_sim_perf_equivalence.py)."""
-        tr, tp, ty = self.rate_torque(dt_s, rates, rate_sp, landed)
-        thrusts = self.mixer.mix_unsaturated(tr, tp, ty, thrust_norm)
-        if thrusts is None:
+        The per-step path: `rate_torque` and, for six rotors, `HexaMixer.mix_unsaturated`
+        written out here with the same operations in the same order; when no rotor saturates
+        every axis got what it asked for and no saturation is flagged, otherwise the full
+        desaturation (`_saturated_mix`). Bit-identical to `update_rates_reference`
+        (tests/test_sim_perf_equivalence.py)."""
+        mixer = self.mixer
+        if not mixer._fast6:
+            tr, tp, ty = self.rate_torque(dt_s, rates, rate_sp, landed)
             return self._saturated_mix(tr, tp, ty, thrust_norm)
-        self.allocated_thrust_norm = thrust_norm
+        # -- rate_torque, inlined
+        g = self.gains
+        acc = self._ang_acc
+        prev = self._rate_prev
+        p0, p1, p2 = rates
+        if prev is not None and dt_s > 0.0:
+            a = self._dgyro_alpha if self._dgyro_dt == dt_s else self._set_dgyro_alpha(dt_s)
+            q0, q1, q2 = prev
+            d0, d1, d2 = acc
+            acc[0] = d0 = d0 + a * ((p0 - q0) / dt_s - d0)
+            acc[1] = d1 = d1 + a * ((p1 - q1) / dt_s - d1)
+            acc[2] = d2 = d2 + a * ((p2 - q2) / dt_s - d2)
+        else:
+            d0, d1, d2 = acc
+        self._rate_prev = rates
+        ri = self.rate_int
+        i0, i1, i2 = ri
+        kp0, kp1, kp2 = g.rate_p
+        kd0, kd1, kd2 = g.rate_d
+        s0, s1, s2 = rate_sp
+        e0 = s0 - p0
+        e1 = s1 - p1
+        e2 = s2 - p2
+        tr = kp0 * e0 + i0 - kd0 * d0
+        tp = kp1 * e1 + i1 - kd1 * d1
+        ty = kp2 * e2 + i2 - kd2 * d2
+        f0, f1, f2 = g.rate_ff
+        if f0 != 0.0 or f1 != 0.0 or f2 != 0.0:
+            tr, tp, ty = tr + f0 * s0, tp + f1 * s1, ty + f2 * s2
         sp_, sn = self._sat_pos, self._sat_neg
-        sp_[0] = sp_[1] = sp_[2] = sn[0] = sn[1] = sn[2] = False
-        return thrusts
+        if not landed:
+            ki, lim = g.rate_i, g.rate_int_lim
+            c = _I_FACTOR_INV
+            if not ((sp_[0] and e0 > 0.0) or (sn[0] and e0 < 0.0)):
+                x = e0 * c
+                f = 1.0 - x * x
+                if f > 0.0:
+                    v = i0 + f * ki[0] * e0 * dt_s
+                    m = lim[0]
+                    ri[0] = -m if v < -m else (m if v > m else v)
+            if not ((sp_[1] and e1 > 0.0) or (sn[1] and e1 < 0.0)):
+                x = e1 * c
+                f = 1.0 - x * x
+                if f > 0.0:
+                    v = i1 + f * ki[1] * e1 * dt_s
+                    m = lim[1]
+                    ri[1] = -m if v < -m else (m if v > m else v)
+            if not ((sp_[2] and e2 > 0.0) or (sn[2] and e2 < 0.0)):
+                x = e2 * c
+                f = 1.0 - x * x
+                if f > 0.0:
+                    v = i2 + f * ki[2] * e2 * dt_s
+                    m = lim[2]
+                    ri[2] = -m if v < -m else (m if v > m else v)
+        # -- HexaMixer.mix_unsaturated, inlined
+        tc = thrust_norm * mixer._uniform_c
+        r0, r1, r2, r3, r4, r5 = mixer._r6
+        p0, p1, p2, p3, p4, p5 = mixer._p6
+        a0 = tc + (tr * r0 + tp * p0)
+        a1 = tc + (tr * r1 + tp * p1)
+        a2 = tc + (tr * r2 + tp * p2)
+        a3 = tc + (tr * r3 + tp * p3)
+        a4 = tc + (tr * r4 + tp * p4)
+        a5 = tc + (tr * r5 + tp * p5)
+        if (0.0 <= a0 <= 1.0 and 0.0 <= a1 <= 1.0 and 0.0 <= a2 <= 1.0
+                and 0.0 <= a3 <= 1.0 and 0.0 <= a4 <= 1.0 and 0.0 <= a5 <= 1.0):
+            y0, y1, y2, y3, y4, y5 = mixer._y6
+            a0 += ty * y0
+            a1 += ty * y1
+            a2 += ty * y2
+            a3 += ty * y3
+            a4 += ty * y4
+            a5 += ty * y5
+            if (0.0 <= a0 <= 1.0 and 0.0 <= a1 <= 1.0 and 0.0 <= a2 <= 1.0
+                    and 0.0 <= a3 <= 1.0 and 0.0 <= a4 <= 1.0 and 0.0 <= a5 <= 1.0):
+                self.allocated_thrust_norm = thrust_norm
+                sp_[0] = sp_[1] = sp_[2] = sn[0] = sn[1] = sn[2] = False
+                m = mixer.max_thrust_n
+                return [a0 * m, a1 * m, a2 * m, a3 * m, a4 * m, a5 * m]
+        return self._saturated_mix(tr, tp, ty, thrust_norm)
 
     def update_rates_reference(
         self, dt_s: float, rates: Vec, rate_sp: Vec, thrust_norm: float, landed: bool

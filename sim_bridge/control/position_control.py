@@ -33,6 +33,7 @@ from sim_bridge.control.control_math import constrain_xy, limit_tilt, thrust_to_
 
 GRAVITY_M_S2 = 9.80665
 NAN = float("nan")
+_NAN3 = (NAN, NAN, NAN)  # "not set" on every axis (read only)
 is_finite = math.isfinite  # setpoint components are floats here (None becomes NaN in `of`)
 
 
@@ -237,11 +238,32 @@ class PositionControl:
         ok = self._velocity_control(dt_s)
         return ok
 
-    def _position_control(self) -> None:
-        sp, st = self.input, self.states
+    def update_checked(self, dt_s: float, pos_sp: list[float] | None,
+                       vel_sp: list[float] | None, yaw: float) -> bool:
+        """`set_input_setpoint(TrajectorySetpoint.of(pos_sp, vel_sp, None, yaw))` then
+        `update(dt_s)`, for an input the caller has already found valid: pos_sp and vel_sp
+        each None or three finite floats (not both None), no acceleration setpoint, and the
+        states finite where PX4's check needs them (position if pos_sp is given; velocity and
+        its derivative). The same `_position_control` and `_velocity_control` run on the
+        same values, so the results are the same bits as `update`'s
+        (tests/test_sim_perf_equivalence.py); `input` is left as it was (only `update`
+        reads it). The cascade's per-tick path."""
+        psp = pos_sp if pos_sp is not None else [NAN, NAN, NAN]
+        self.pos_sp = list(psp)
+        self.yaw_sp = yaw if is_finite(yaw) else self.states.yaw
+        self.yawspeed_sp = 0.0
+        self._position_control(psp, vel_sp if vel_sp is not None else _NAN3)
+        return self._velocity_control(dt_s, _NAN3)
+
+    def _position_control(self, psp: list[float] | None = None,
+                          vff: list[float] | None = None) -> None:
+        """Position P -> `vel_sp`, on the input's setpoint (or the given psp / vff)."""
+        st = self.states
         isf = is_finite
         kp = self.pos_p
-        psp, pst, vff = sp.position, st.position, sp.velocity
+        if psp is None:
+            psp, vff = self.input.position, self.input.velocity
+        pst = st.position
         # position P correction (NaN where no position is set), added NaN-aware to the
         # velocity feed-forward (add_if_not_nan written out per axis)
         c0 = kp[0] * (psp[0] - pst[0]) if isf(psp[0]) else NAN
@@ -261,8 +283,9 @@ class PositionControl:
             v2 = min(max(v2, -self.vel_max_up), self.vel_max_down)
         self.vel_sp = [v0, v1, v2]
 
-    def _velocity_control(self, dt_s: float) -> bool:
-        sp, st = self.input, self.states
+    def _velocity_control(self, dt_s: float, acc_ff: list[float] | None = None) -> bool:
+        """Velocity PID + acceleration feed-forward (the input's, or acc_ff) -> thrust."""
+        st = self.states
         isf = is_finite
         vel_sp = self.vel_sp
         s0, s1, s2 = vel_sp
@@ -271,7 +294,7 @@ class PositionControl:
         e0 = s0 - vel[0] if h0 else 0.0
         e1 = s1 - vel[1] if h1 else 0.0
         e2 = s2 - vel[2] if h2 else 0.0
-        ax, ay, az = sp.acceleration
+        ax, ay, az = self.input.acceleration if acc_ff is None else acc_ff
         kp, kd, vi = self.vel_p, self.vel_d, self.vel_int
         # velocity PID added NaN-aware to the acceleration feed-forward
         if h0:
