@@ -113,20 +113,23 @@ class ZeroOrderHoverThrustEkf:
     def fuse_acc_z(self, acc_z_up: float, thrust_up: float) -> None:
         """Fuse one measured vertical acceleration [m/s^2, up] for the vertical thrust
         [normalised, up] that produced it (gated; recovery when rejected for long)."""
+        # (runs at the outer-loop rate: `predicted_acc_z` and `_clamp` written out)
         h = self.hover_thrust
         big_h = -GRAVITY_M_S2 * thrust_up / (h * h)
         r = self.acc_var * self.acc_var_scale
         p = self.state_var
         innov_var = max(big_h * p * big_h + r, r)
-        innov = acc_z_up - self.predicted_acc_z(thrust_up)
+        innov = acc_z_up - (GRAVITY_M_S2 * thrust_up / h - GRAVITY_M_S2)
         gain = p * big_h / innov_var
         ratio = innov * innov / (self.gate_size * self.gate_size * innov_var)
         residual = innov
         if ratio < 1.0:
-            self.hover_thrust = _clamp(h + gain * innov, self.hover_thrust_min,
-                                       self.hover_thrust_max)
-            self.state_var = _clamp((1.0 - gain * big_h) * p, 1e-10, 1.0)
-            residual = acc_z_up - self.predicted_acc_z(thrust_up)
+            x = h + gain * innov
+            lo, hi = self.hover_thrust_min, self.hover_thrust_max
+            self.hover_thrust = h = lo if x < lo else (hi if x > hi else x)
+            x = (1.0 - gain * big_h) * p
+            self.state_var = 1e-10 if x < 1e-10 else (1.0 if x > 1.0 else x)
+            residual = acc_z_up - (GRAVITY_M_S2 * thrust_up / h - GRAVITY_M_S2)
         elif abs(self._signed_ratio_lpf) > LARGE_OFFSET_RATIO:
             # rejected for a while: the hover thrust changed (or the filter diverges)
             self.state_var += 1e3 * self.process_var * self.dt_s * self.dt_s
@@ -215,11 +218,13 @@ class HoverThrustEstimator:
         if (armed and self.in_air and 0.001 < dt_s < 1.0 and math.isfinite(acc_down_m_s2)
                 and math.isfinite(thrust_up)):
             ekf = self.ekf
-            ekf.predict(dt_s)
+            ekf.state_var += ekf.process_var * dt_s * dt_s  # ekf.predict(dt_s), written out
+            ekf.dt_s = dt_s
             vx, vy, vz = vel_ned_m_s
             coeff_z = max(abs(vz) - self.vz_thr + 1.0, 1.0)
             coeff_xy = max(math.hypot(vx, vy) - self.vxy_thr + 1.0, 1.0)
-            ekf.set_measurement_noise_scale(max(coeff_xy, coeff_z))
+            scale = max(coeff_xy, coeff_z)
+            ekf.acc_var_scale = scale * scale  # ekf.set_measurement_noise_scale(scale)
             ekf.fuse_acc_z(-acc_down_m_s2, thrust_up)
             valid = ekf.state_var < VALID_VARIANCE
             if not self.valid:
