@@ -349,7 +349,7 @@ class SimCore:
     # -- stepping ---------------------------------------------------------------------------
     def step(self, n: int = 1) -> None:
         """Advance n physics steps."""
-        fdm_step = self._fdm.step
+        fdm_step = self._fdm.step_all  # (the commands below are one per rotor)
         rates_frd = self._fdm.rates_frd
         euler_rad = self._fdm.euler_rad
         casc = self.cascade

@@ -419,6 +419,8 @@ class JSBSimHexa:
         self._get_vn = self._n_vn.get_double_value
         self._get_ve = self._n_ve.get_double_value
         self._get_vd = self._n_vd.get_double_value
+        # `step` for exactly one command per rotor, without the dispatch (SimCore's loop)
+        self.step_all = self._step6 if self._six else self.step_reference
 
     # -- stepping
     @property

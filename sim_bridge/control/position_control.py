@@ -244,14 +244,46 @@ class PositionControl:
         `update(dt_s)`, for an input the caller has already found valid: pos_sp and vel_sp
         each None or three finite floats (not both None), no acceleration setpoint, and the
         states finite where PX4's check needs them (position if pos_sp is given; velocity and
-        its derivative). The same `_position_control` and `_velocity_control` run on the
-        same values, so the results are the same bits as `update`'s
-        (tests/test_sim_perf_equivalence.py); `input` is left as it was (only `update`
-        reads it). The cascade's per-tick path."""
+        its derivative). The cascade's per-tick path.
+
+        `_position_control` and the head of `_velocity_control` written out for finite
+        values (no "not set" axis to skip: the same operations in the same order, without
+        the NaN checks), the thrust and integrator tail (`_acc_to_thrust`) shared; should a
+        sum come out non-finite (overflow) the plain methods run instead. So the results are
+        the same bits as `update`'s (tests/test_sim_perf_equivalence.py); `input` is left as
+        it was (only `update` reads it)."""
+        isf = is_finite
         psp = pos_sp if pos_sp is not None else [NAN, NAN, NAN]
         self.pos_sp = list(psp)
-        self.yaw_sp = yaw if is_finite(yaw) else self.states.yaw
+        st = self.states
+        self.yaw_sp = yaw if isf(yaw) else st.yaw
         self.yawspeed_sp = 0.0
+        if pos_sp is not None:
+            kp, pst = self.pos_p, st.position
+            c0 = kp[0] * (pos_sp[0] - pst[0])
+            c1 = kp[1] * (pos_sp[1] - pst[1])
+            c2 = kp[2] * (pos_sp[2] - pst[2])
+            if vel_sp is not None:
+                v0, v1, v2 = vel_sp[0] + c0, vel_sp[1] + c1, vel_sp[2] + c2
+            else:
+                v0, v1, v2 = c0, c1, c2
+            ok = isf(c0 + c1 + c2)
+        else:
+            v0, v1, v2 = vel_sp
+            c0 = c1 = 0.0
+            ok = True
+        if ok and isf(v0 + v1 + v2):
+            v0, v1 = constrain_xy((c0, c1), (v0 - c0, v1 - c1), self.vel_max_xy)
+            v2 = min(max(v2, -self.vel_max_up), self.vel_max_down)
+            self.vel_sp = [v0, v1, v2]
+            vel, vacc = st.velocity, st.acceleration
+            kp, kd, vi = self.vel_p, self.vel_d, self.vel_int
+            e0, e1, e2 = v0 - vel[0], v1 - vel[1], v2 - vel[2]
+            ax = kp[0] * e0 + vi[0] - kd[0] * vacc[0]
+            ay = kp[1] * e1 + vi[1] - kd[1] * vacc[1]
+            az = kp[2] * e2 + vi[2] - kd[2] * vacc[2]
+            if isf(ax + ay + az):
+                return self._acc_to_thrust(dt_s, ax, ay, az, e0, e1, e2, True, True, True)
         self._position_control(psp, vel_sp if vel_sp is not None else _NAN3)
         return self._velocity_control(dt_s, _NAN3)
 
@@ -306,7 +338,15 @@ class PositionControl:
         if h2:
             pid = kp[2] * e2 + vi[2] - kd[2] * vacc[2]
             az = (pid if not isf(az) else az + pid) if isf(pid) else az
+        return self._acc_to_thrust(dt_s, ax, ay, az, e0, e1, e2, h0, h1, h2)
+
+    def _acc_to_thrust(self, dt_s: float, ax: float, ay: float, az: float, e0: float,
+                       e1: float, e2: float, h0: bool, h1: bool, h2: bool) -> bool:
+        """Acceleration setpoint -> thrust with the limits, then the anti-windup and the
+        velocity integrators (on the axes whose velocity is controlled: h0..h2) from the
+        velocity errors e0..e2; False when a result is not finite."""
         self.acc_sp = [ax, ay, az]
+        kp, vi = self.vel_p, self.vel_int
         hover = self.hover_thrust
         # acceleration -> thrust, horizontal and vertical decoupled
         n = math.sqrt(ax * ax + ay * ay + GRAVITY_M_S2 * GRAVITY_M_S2)
