@@ -136,14 +136,13 @@ class ZeroOrderHoverThrustEkf:
         dt = self.dt_s
         a = dt / (LPF_TAU_S + dt)
         self._residual_lpf = (1.0 - a) * self._residual_lpf + a * residual
-        signed = math.copysign(ratio, innov) if innov != 0.0 else 0.0
-        self._signed_ratio_lpf = (1.0 - a) * self._signed_ratio_lpf + a * _clamp(signed, -1.0,
-                                                                                   1.0)
+        x = math.copysign(ratio, innov) if innov != 0.0 else 0.0
+        x = -1.0 if x < -1.0 else (1.0 if x > 1.0 else x)
+        self._signed_ratio_lpf = (1.0 - a) * self._signed_ratio_lpf + a * x
         an = dt / (NOISE_LEARNING_TAU_S + dt)
         res_nb = residual - self._residual_lpf
-        self.acc_var = _clamp((1.0 - an) * self.acc_var
-                              + an * (res_nb * res_nb + big_h * self.state_var * big_h),
-                              1.0, 400.0)
+        x = (1.0 - an) * self.acc_var + an * (res_nb * res_nb + big_h * self.state_var * big_h)
+        self.acc_var = 1.0 if x < 1.0 else (400.0 if x > 400.0 else x)
         self.innov, self.innov_var, self.innov_test_ratio = innov, innov_var, ratio
 
 
