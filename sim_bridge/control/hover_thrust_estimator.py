@@ -118,7 +118,8 @@ class ZeroOrderHoverThrustEkf:
         big_h = -GRAVITY_M_S2 * thrust_up / (h * h)
         r = self.acc_var * self.acc_var_scale
         p = self.state_var
-        innov_var = max(big_h * p * big_h + r, r)
+        innov_var = big_h * p * big_h + r
+        innov_var = r if r > innov_var else innov_var  # max(innov_var, r)
         innov = acc_z_up - (GRAVITY_M_S2 * thrust_up / h - GRAVITY_M_S2)
         gain = p * big_h / innov_var
         ratio = innov * innov / (self.gate_size * self.gate_size * innov_var)
@@ -220,9 +221,12 @@ class HoverThrustEstimator:
             ekf.state_var += ekf.process_var * dt_s * dt_s  # ekf.predict(dt_s), written out
             ekf.dt_s = dt_s
             vx, vy, vz = vel_ned_m_s
-            coeff_z = max(abs(vz) - self.vz_thr + 1.0, 1.0)
-            coeff_xy = max(math.hypot(vx, vy) - self.vxy_thr + 1.0, 1.0)
-            scale = max(coeff_xy, coeff_z)
+            # max() written as the builtin compares (max(a, b) = b if b > a else a)
+            coeff_z = abs(vz) - self.vz_thr + 1.0
+            coeff_z = 1.0 if coeff_z < 1.0 else coeff_z
+            coeff_xy = math.hypot(vx, vy) - self.vxy_thr + 1.0
+            coeff_xy = 1.0 if coeff_xy < 1.0 else coeff_xy
+            scale = coeff_z if coeff_z > coeff_xy else coeff_xy
             ekf.acc_var_scale = scale * scale  # ekf.set_measurement_noise_scale(scale)
             ekf.fuse_acc_z(-acc_down_m_s2, thrust_up)
             valid = ekf.state_var < VALID_VARIANCE

@@ -274,7 +274,9 @@ class PositionControl:
             ok = True
         if ok and isf(v0 + v1 + v2):
             v0, v1 = constrain_xy((c0, c1), (v0 - c0, v1 - c1), self.vel_max_xy)
-            v2 = min(max(v2, -self.vel_max_up), self.vel_max_down)
+            lo, hi = -self.vel_max_up, self.vel_max_down
+            v2 = lo if lo > v2 else v2  # min(max(v2, lo), hi), as the builtins compare
+            v2 = hi if hi < v2 else v2
             self.vel_sp = [v0, v1, v2]
             vel, vacc = st.velocity, st.acceleration
             kp, kd, vi = self.vel_p, self.vel_d, self.vel_int
@@ -353,7 +355,11 @@ class PositionControl:
         bz = limit_tilt((-ax / n, -ay / n, GRAVITY_M_S2 / n), (0.0, 0.0, 1.0),
                         self.tilt_max_rad)
         thrust_ned_z = az * (hover / GRAVITY_M_S2) - hover
-        collective = min(thrust_ned_z / bz[2], -self.thr_min)
+        # (min / max written as the builtins compare: max(a, b) = b if b > a else a; the
+        # builtins' generic call costs more than the rest of a line here)
+        collective = thrust_ned_z / bz[2]
+        lim = -self.thr_min
+        collective = lim if lim < collective else collective
         tx, ty, tz = bz[0] * collective, bz[1] * collective, bz[2] * collective
 
         # vertical anti-windup at the thrust limits
@@ -362,9 +368,13 @@ class PositionControl:
         # vertical priority keeping a horizontal margin
         txy = math.hypot(tx, ty)
         thr_max2 = self.thr_max * self.thr_max
-        margin = min(txy, self.thr_xy_margin)
-        tz = max(tz, -math.sqrt(max(thr_max2 - margin * margin, 0.0)))
-        txy_max = math.sqrt(max(thr_max2 - tz * tz, 0.0))
+        margin = self.thr_xy_margin
+        margin = margin if margin < txy else txy
+        x = thr_max2 - margin * margin
+        lim = -math.sqrt(0.0 if x < 0.0 else x)
+        tz = lim if lim > tz else tz
+        x = thr_max2 - tz * tz
+        txy_max = math.sqrt(0.0 if x < 0.0 else x)
         if txy > txy_max and txy > 0.0:
             tx, ty = tx / txy * txy_max, ty / txy * txy_max
         # horizontal tracking anti-reset windup towards the achievable acceleration
@@ -381,7 +391,9 @@ class PositionControl:
             vi[1] += ki[1] * e1 * dt_s
         if h2:
             vi[2] += ki[2] * e2 * dt_s
-        vi[2] = min(max(vi[2], -GRAVITY_M_S2), GRAVITY_M_S2)
+        x = vi[2]
+        x = -GRAVITY_M_S2 if x < -GRAVITY_M_S2 else x
+        vi[2] = GRAVITY_M_S2 if x > GRAVITY_M_S2 else x
         self.thr_sp = (tx, ty, tz)
         isfin = math.isfinite
         return (isfin(ax) and isfin(ay) and isfin(az) and isfin(tx) and isfin(ty)
