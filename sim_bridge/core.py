@@ -192,14 +192,10 @@ class SimCore:
     @property
     def estimate(self) -> VehicleState:
         """What the vehicle believes (updated at the outer-loop rate)."""
-        return VehicleState(
-            t_s=self.t_s,
-            pos_ned_m=np.array(self._est_pos),
-            vel_ned_m_s=np.array(self._est_vel),
-            q_wxyz=np.array(self._attitude_q()),
-            omega_frd_rad_s=np.array(self._fdm.rates_frd()),
-            acc_ned_m_s2=np.array(self._truth_acc),
-        )
+        return VehicleState(  # (positional: t_s, pos, vel, q, omega, acc; per guidance tick)
+            self._k * self.dt_s, np.array(self._est_pos), np.array(self._est_vel),
+            np.array(self._attitude_q()), np.array(self._fdm.rates_frd()),
+            np.array(self._truth_acc))
 
     def snapshot(self) -> tuple:
         """Fast plain-tuple sample for recorders: (t_s, truth_pos, truth_vel, truth_q,
@@ -389,7 +385,7 @@ class SimCore:
     # -- the outer loop -----------------------------------------------------------------------
     def _outer_tick(self) -> None:
         fdm = self._fdm
-        t = self.t_s
+        t = self._k * self.dt_s  # (t_s)
         dt = self.outer_dt_s
         pos = fdm.position_ned_m()
         vel = fdm.velocity_ned_m_s()

@@ -309,7 +309,8 @@ class Cascade:
         self._vel_prev = vel
 
         pc = self.pc
-        pc.hover_thrust = self.hover_thrust
+        pc.hover_thrust = self.hover_thrust_estimate if g.use_hover_estimate else (
+            g.thr_hover_param)  # (the `hover_thrust` property, inlined)
         states = pc.states  # updated in place (read only by PositionControl)
         states.position, states.velocity, states.acceleration = pos, vel, self.vel_dot
         states.yaw = yaw_sp_rad

@@ -172,7 +172,9 @@ class PositionControl:
         self.tilt_max_rad = tilt_rad
 
     def set_hover_thrust(self, hover: float) -> None:
-        self.hover_thrust = min(max(hover, 0.05), 0.9)  # PX4 HOVER_THRUST_MIN/MAX
+        # PX4 HOVER_THRUST_MIN/MAX: min(max(hover, 0.05), 0.9) as the builtins compare
+        h = 0.05 if hover < 0.05 else hover
+        self.hover_thrust = 0.9 if h > 0.9 else h
 
     def update_hover_thrust(self, hover_new: float) -> None:
         """Take a new hover thrust, moving the vertical integral by (new - old) g / new as
