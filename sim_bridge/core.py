@@ -346,8 +346,8 @@ class SimCore:
     def step(self, n: int = 1) -> None:
         """Advance n physics steps."""
         fdm_step = self._fdm.step_all  # (the commands below are one per rotor)
-        rates_frd = self._fdm.rates_frd
-        euler_rad = self._fdm.euler_rad
+        get_p, get_q, get_r = self._fdm.rate_getters  # (rates_frd() without its frame)
+        get_phi, get_theta, get_psi = self._fdm.euler_getters  # (euler_rad() without a frame)
         casc = self.cascade
         update_rates = casc.update_rates
         dt = self.dt_s
@@ -360,15 +360,15 @@ class SimCore:
             if mode == _MODE_ATT:
                 if k % ad == 0:
                     if self._q_cache_k != k:  # (_attitude_q, inlined)
-                        self._q_cache = unit_quat_from_euler(*euler_rad())
+                        self._q_cache = unit_quat_from_euler(get_phi(), get_theta(), get_psi())
                         self._q_cache_k = k
                     self._rate_sp = casc.update_attitude(self._q_cache, self._q_sp,
                                                          self._yaw_rate_ff)
-                thrusts = update_rates(dt, rates_frd(), self._rate_sp, self._thrust_norm_sp,
-                                       self._landed)
+                thrusts = update_rates(dt, (get_p(), get_q(), get_r()), self._rate_sp,
+                                       self._thrust_norm_sp, self._landed)
             elif mode == _MODE_RATE:
-                thrusts = update_rates(dt, rates_frd(), self._rate_sp, self._thrust_norm_sp,
-                                       self._landed)
+                thrusts = update_rates(dt, (get_p(), get_q(), get_r()), self._rate_sp,
+                                       self._thrust_norm_sp, self._landed)
             elif mode == _MODE_DIRECT:
                 thrusts = self._direct_thrusts
             else:
@@ -421,7 +421,8 @@ class SimCore:
         if self._battery_dt >= BATTERY_DT_S - 1e-9:
             self.battery.update(self._battery_dt, fdm.rotor_thrust_n, self._armed)
             self._battery_dt = 0.0
-        self._auto_disarm()
+        if self._armed and self._landed:  # (_auto_disarm's own guard, without its frame)
+            self._auto_disarm()
         self._run_controller(t, dt)
 
     def _update_estimate(self, t: float, pos, vel) -> None:

@@ -419,6 +419,9 @@ class JSBSimHexa:
         self._get_vn = self._n_vn.get_double_value
         self._get_ve = self._n_ve.get_double_value
         self._get_vd = self._n_vd.get_double_value
+        # `rates_frd`'s getters, for SimCore's per-step loop (p, q, r [rad/s])
+        self.rate_getters = (self._get_p, self._get_q, self._get_r)
+        self.euler_getters = (self._get_phi, self._get_theta, self._get_psi)  # `euler_rad`'s
         # `step` for exactly one command per rotor, without the dispatch (SimCore's loop)
         self.step_all = self._step6 if self._six else self.step_reference
 
