@@ -48,7 +48,7 @@ from sim_bridge.battery import Battery
 from sim_bridge.control.cascade import Cascade, param_value
 from sim_bridge.control.flight_tasks import FlightTask, TaskContext
 from sim_bridge.control.mixer import HexaMixer
-from sim_bridge.jsbsim_model import JSBSimHexa, unit_quat_from_euler
+from sim_bridge.jsbsim_model import JSBSimHexa, step_calls, unit_quat_from_euler
 from sim_bridge.sih_plant import PlantFactory
 from sim_bridge.world import World
 
@@ -349,9 +349,8 @@ class SimCore:
     # -- stepping ---------------------------------------------------------------------------
     def step(self, n: int = 1) -> None:
         """Advance n physics steps."""
-        fdm_step = self._fdm.step_all  # (the commands below are one per rotor)
-        get_p, get_q, get_r = self._fdm.rate_getters  # (rates_frd() without its frame)
-        get_phi, get_theta, get_psi = self._fdm.euler_getters  # (euler_rad() without a frame)
+        # the plant's per-step calls (JSBSimHexa: without the dispatch and the method frames)
+        fdm_step, (get_p, get_q, get_r), (get_phi, get_theta, get_psi) = step_calls(self._fdm)
         casc = self.cascade
         update_rates = casc.update_rates
         dt = self.dt_s

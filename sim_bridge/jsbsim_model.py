@@ -81,6 +81,20 @@ def unit_quat_from_euler(roll: float, pitch: float, yaw: float
     return (w / n, x / n, y / n, z / n)
 
 
+def step_calls(plant) -> tuple:  # noqa: ANN001 - JSBSimHexa or any plant with its interface
+    """(step, (get_p, get_q, get_r), (get_phi, get_theta, get_psi)) for SimCore's per-step loop:
+    `step` for one command per rotor, and getters of the body rates [rad/s] and the Euler
+    angles [rad]. JSBSimHexa's are its bound fast paths (`step_all`, the property getters);
+    another plant (e.g. sim_bridge.sih_plant) gets its `step` and getters reading
+    `rates_frd()` / `euler_rad()` (the same values)."""
+    if isinstance(plant, JSBSimHexa):
+        return plant.step_all, plant.rate_getters, plant.euler_getters
+    rates, euler = plant.rates_frd, plant.euler_rad
+    return (plant.step,
+            (lambda: rates()[0], lambda: rates()[1], lambda: rates()[2]),
+            (lambda: euler()[0], lambda: euler()[1], lambda: euler()[2]))
+
+
 class ModelMismatchError(RuntimeError):
     """The committed JSBSim XML differs from what the vehicle spec renders."""
 
@@ -460,28 +474,22 @@ class JSBSimHexa:
         ct_eff = ct * (0.0 if axial < 0.0 else axial)
         w0, w1, w2, w3, w4, w5 = speeds
         x = sqrt(c0 / ct) if c0 > 0.0 else 0.0
-        if x > w_max:
-            x = w_max
+        x = w_max if x > w_max else x
         w0 += (x - w0) * (a_up if x > w0 else a_down)
         x = sqrt(c1 / ct) if c1 > 0.0 else 0.0
-        if x > w_max:
-            x = w_max
+        x = w_max if x > w_max else x
         w1 += (x - w1) * (a_up if x > w1 else a_down)
         x = sqrt(c2 / ct) if c2 > 0.0 else 0.0
-        if x > w_max:
-            x = w_max
+        x = w_max if x > w_max else x
         w2 += (x - w2) * (a_up if x > w2 else a_down)
         x = sqrt(c3 / ct) if c3 > 0.0 else 0.0
-        if x > w_max:
-            x = w_max
+        x = w_max if x > w_max else x
         w3 += (x - w3) * (a_up if x > w3 else a_down)
         x = sqrt(c4 / ct) if c4 > 0.0 else 0.0
-        if x > w_max:
-            x = w_max
+        x = w_max if x > w_max else x
         w4 += (x - w4) * (a_up if x > w4 else a_down)
         x = sqrt(c5 / ct) if c5 > 0.0 else 0.0
-        if x > w_max:
-            x = w_max
+        x = w_max if x > w_max else x
         w5 += (x - w5) * (a_up if x > w5 else a_down)
         speeds[:] = (w0, w1, w2, w3, w4, w5)
         t0 = ct_eff * w0 * w0
