@@ -514,23 +514,23 @@ class Cascade:
                     ri[2] = -m if v < -m else (m if v > m else v)
         # -- HexaMixer.mix_unsaturated, inlined
         tc = thrust_norm * mixer._uniform_c
-        r0, r1, r2, r3, r4, r5 = mixer._r6
-        p0, p1, p2, p3, p4, p5 = mixer._p6
-        a0 = tc + (tr * r0 + tp * p0)
-        a1 = tc + (tr * r1 + tp * p1)
-        a2 = tc + (tr * r2 + tp * p2)
-        a3 = tc + (tr * r3 + tp * p3)
-        a4 = tc + (tr * r4 + tp * p4)
-        a5 = tc + (tr * r5 + tp * p5)
+        cr0, cr1, cr2, cr3, cr4, cr5 = mixer._r6
+        cp0, cp1, cp2, cp3, cp4, cp5 = mixer._p6
+        a0 = tc + (tr * cr0 + tp * cp0)
+        a1 = tc + (tr * cr1 + tp * cp1)
+        a2 = tc + (tr * cr2 + tp * cp2)
+        a3 = tc + (tr * cr3 + tp * cp3)
+        a4 = tc + (tr * cr4 + tp * cp4)
+        a5 = tc + (tr * cr5 + tp * cp5)
         if (0.0 <= a0 <= 1.0 and 0.0 <= a1 <= 1.0 and 0.0 <= a2 <= 1.0
                 and 0.0 <= a3 <= 1.0 and 0.0 <= a4 <= 1.0 and 0.0 <= a5 <= 1.0):
-            y0, y1, y2, y3, y4, y5 = mixer._y6
-            a0 += ty * y0
-            a1 += ty * y1
-            a2 += ty * y2
-            a3 += ty * y3
-            a4 += ty * y4
-            a5 += ty * y5
+            cy0, cy1, cy2, cy3, cy4, cy5 = mixer._y6
+            a0 += ty * cy0
+            a1 += ty * cy1
+            a2 += ty * cy2
+            a3 += ty * cy3
+            a4 += ty * cy4
+            a5 += ty * cy5
             if (0.0 <= a0 <= 1.0 and 0.0 <= a1 <= 1.0 and 0.0 <= a2 <= 1.0
                     and 0.0 <= a3 <= 1.0 and 0.0 <= a4 <= 1.0 and 0.0 <= a5 <= 1.0):
                 self.allocated_thrust_norm = thrust_norm
