@@ -48,7 +48,7 @@ from sim_bridge.battery import Battery
 from sim_bridge.control.cascade import Cascade, param_value
 from sim_bridge.control.flight_tasks import FlightTask, TaskContext
 from sim_bridge.control.mixer import HexaMixer
-from sim_bridge.jsbsim_model import JSBSimHexa, unit_quat_from_euler
+from sim_bridge.jsbsim_model import JSBSimHexa, step_calls, unit_quat_from_euler
 from sim_bridge.sih_plant import PlantFactory
 from sim_bridge.world import World
 
@@ -196,14 +196,10 @@ class SimCore:
     @property
     def estimate(self) -> VehicleState:
         """What the vehicle believes (updated at the outer-loop rate)."""
-        return VehicleState(
-            t_s=self.t_s,
-            pos_ned_m=np.array(self._est_pos),
-            vel_ned_m_s=np.array(self._est_vel),
-            q_wxyz=np.array(self._attitude_q()),
-            omega_frd_rad_s=np.array(self._fdm.rates_frd()),
-            acc_ned_m_s2=np.array(self._truth_acc),
-        )
+        return VehicleState(  # (positional: t_s, pos, vel, q, omega, acc; per guidance tick)
+            self._k * self.dt_s, np.array(self._est_pos), np.array(self._est_vel),
+            np.array(self._attitude_q()), np.array(self._fdm.rates_frd()),
+            np.array(self._truth_acc))
 
     def snapshot(self) -> tuple:
         """Fast plain-tuple sample for recorders: (t_s, truth_pos, truth_vel, truth_q,
@@ -353,9 +349,8 @@ class SimCore:
     # -- stepping ---------------------------------------------------------------------------
     def step(self, n: int = 1) -> None:
         """Advance n physics steps."""
-        fdm_step = self._fdm.step
-        rates_frd = self._fdm.rates_frd
-        euler_rad = self._fdm.euler_rad
+        # the plant's per-step calls (JSBSimHexa: without the dispatch and the method frames)
+        fdm_step, (get_p, get_q, get_r), (get_phi, get_theta, get_psi) = step_calls(self._fdm)
         casc = self.cascade
         update_rates = casc.update_rates
         dt = self.dt_s
@@ -368,15 +363,15 @@ class SimCore:
             if mode == _MODE_ATT:
                 if k % ad == 0:
                     if self._q_cache_k != k:  # (_attitude_q, inlined)
-                        self._q_cache = unit_quat_from_euler(*euler_rad())
+                        self._q_cache = unit_quat_from_euler(get_phi(), get_theta(), get_psi())
                         self._q_cache_k = k
                     self._rate_sp = casc.update_attitude(self._q_cache, self._q_sp,
                                                          self._yaw_rate_ff)
-                thrusts = update_rates(dt, rates_frd(), self._rate_sp, self._thrust_norm_sp,
-                                       self._landed)
+                thrusts = update_rates(dt, (get_p(), get_q(), get_r()), self._rate_sp,
+                                       self._thrust_norm_sp, self._landed)
             elif mode == _MODE_RATE:
-                thrusts = update_rates(dt, rates_frd(), self._rate_sp, self._thrust_norm_sp,
-                                       self._landed)
+                thrusts = update_rates(dt, (get_p(), get_q(), get_r()), self._rate_sp,
+                                       self._thrust_norm_sp, self._landed)
             elif mode == _MODE_DIRECT:
                 thrusts = self._direct_thrusts
             else:
@@ -393,7 +388,7 @@ class SimCore:
     # -- the outer loop -----------------------------------------------------------------------
     def _outer_tick(self) -> None:
         fdm = self._fdm
-        t = self.t_s
+        t = self._k * self.dt_s  # (t_s)
         dt = self.outer_dt_s
         pos = fdm.position_ned_m()
         vel = fdm.velocity_ned_m_s()
@@ -429,7 +424,8 @@ class SimCore:
         if self._battery_dt >= BATTERY_DT_S - 1e-9:
             self.battery.update(self._battery_dt, fdm.rotor_thrust_n, self._armed)
             self._battery_dt = 0.0
-        self._auto_disarm()
+        if self._armed and self._landed:  # (_auto_disarm's own guard, without its frame)
+            self._auto_disarm()
         self._run_controller(t, dt)
 
     def _update_estimate(self, t: float, pos, vel) -> None:

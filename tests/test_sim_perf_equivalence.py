@@ -158,3 +158,69 @@ def test_short_closed_loop_flight_matches_the_numbers_before_the_speed_up():
     }
     for key, want in PINNED.items():
         assert got[key] == pytest.approx(want, abs=PINNED_TOL, rel=0.0), key
+
+
+@pytest.mark.parametrize("vehicle", VEHICLES)
+def test_unrolled_motor_model_step_is_the_reference_loop_bit_for_bit(vehicle):
+    """`JSBSimHexa.step` (six rotors: `_step6`) against `step_reference` on two models fed
+    the same commands: negative, zero, above-limit and ordinary ones, spin-up and spin-down
+    (every branch of the motor model), airborne and on the ground."""
+    from sim_bridge.jsbsim_model import JSBSimHexa
+
+    spec = load_vehicle_spec(vehicle)
+    fast, ref = JSBSimHexa(spec), JSBSimHexa(spec)
+    rng = random.Random(11)
+    m = spec.max_thrust_n
+    clipped = airborne = 0
+    for i in range(1600):
+        level = 0.9 if (i // 200) % 2 == 0 else 0.15  # climb, then spin down and fall
+        cmd = [rng.uniform(-0.1, 1.3) * m * level for _ in range(6)]
+        if i % 7 == 0:
+            cmd[i % 6] = 0.0
+        fast.step(cmd)
+        ref.step_reference(cmd)
+        assert fast.rotor_speed_rad_s == ref.rotor_speed_rad_s
+        assert fast.rotor_thrust_n == ref.rotor_thrust_n
+        assert fast.position_ned_m() == ref.position_ned_m()
+        assert fast.rates_frd() == ref.rates_frd() and fast.euler_rad() == ref.euler_rad()
+        clipped += max(cmd) > m  # a speed command above the rotor limit, clipped
+        airborne += not fast.on_ground()
+    assert clipped > 100 and 200 < airborne < 1500  # the limit and both ground states
+
+
+def test_checked_position_update_is_the_plain_update_bit_for_bit():
+    """`PositionControl.update_checked` (the cascade's per-tick path) against
+    `set_input_setpoint(TrajectorySetpoint.of(...))` + `update` on random valid inputs:
+    velocity only, position only, both; small and large errors (the velocity limit, the
+    tilt limit and the thrust limits hit), random integrator states and hover thrusts."""
+    from sim_bridge.control.position_control import TrajectorySetpoint
+
+    fast, ref = _cascade("custom_hexa").pc, _cascade("custom_hexa").pc
+    rng = random.Random(23)
+    limited = 0
+    for i in range(3000):
+        big = 8.0 if i % 5 == 0 else 0.5
+        pos = tuple(rng.uniform(-3.0, 3.0) for _ in range(3))
+        vel = tuple(rng.uniform(-2.0, 2.0) for _ in range(3))
+        acc = [rng.uniform(-3.0, 3.0) for _ in range(3)]
+        kind = i % 3
+        pos_sp = [p + rng.uniform(-big, big) for p in pos] if kind != 0 else None
+        vel_sp = [rng.uniform(-big, big) for _ in range(3)] if kind != 1 else None
+        yaw = rng.uniform(-math.pi, math.pi)
+        hover = rng.uniform(0.2, 0.6)
+        if i % 50 == 0:
+            integ = [rng.uniform(-2.0, 2.0) for _ in range(3)]
+            fast.vel_int, ref.vel_int = list(integ), list(integ)
+        for pc in (fast, ref):
+            pc.hover_thrust = hover
+            st = pc.states
+            st.position, st.velocity, st.acceleration, st.yaw = pos, vel, list(acc), yaw
+        ref.set_input_setpoint(TrajectorySetpoint.of(pos_sp, vel_sp, None, yaw))
+        ok_ref = ref.update(0.01)
+        ok_fast = fast.update_checked(0.01, pos_sp, vel_sp, yaw)
+        assert ok_fast == ok_ref
+        assert (fast.pos_sp, fast.vel_sp, fast.acc_sp, fast.thr_sp, fast.vel_int) == (
+            ref.pos_sp, ref.vel_sp, ref.acc_sp, ref.thr_sp, ref.vel_int), i
+        assert (fast.yaw_sp, fast.yawspeed_sp) == (ref.yaw_sp, ref.yawspeed_sp)
+        limited += math.hypot(ref.vel_sp[0], ref.vel_sp[1]) > 0.999 * ref.vel_max_xy
+    assert 100 < limited < 2900  # the horizontal velocity limit exercised, and not only it

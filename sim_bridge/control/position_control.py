@@ -33,6 +33,7 @@ from sim_bridge.control.control_math import constrain_xy, limit_tilt, thrust_to_
 
 GRAVITY_M_S2 = 9.80665
 NAN = float("nan")
+_NAN3 = (NAN, NAN, NAN)  # "not set" on every axis (read only)
 is_finite = math.isfinite  # setpoint components are floats here (None becomes NaN in `of`)
 
 
@@ -171,7 +172,9 @@ class PositionControl:
         self.tilt_max_rad = tilt_rad
 
     def set_hover_thrust(self, hover: float) -> None:
-        self.hover_thrust = min(max(hover, 0.05), 0.9)  # PX4 HOVER_THRUST_MIN/MAX
+        # PX4 HOVER_THRUST_MIN/MAX: min(max(hover, 0.05), 0.9) as the builtins compare
+        h = 0.05 if hover < 0.05 else hover
+        self.hover_thrust = 0.9 if h > 0.9 else h
 
     def update_hover_thrust(self, hover_new: float) -> None:
         """Take a new hover thrust, moving the vertical integral by (new - old) g / new as
@@ -237,11 +240,66 @@ class PositionControl:
         ok = self._velocity_control(dt_s)
         return ok
 
-    def _position_control(self) -> None:
-        sp, st = self.input, self.states
+    def update_checked(self, dt_s: float, pos_sp: list[float] | None,
+                       vel_sp: list[float] | None, yaw: float) -> bool:
+        """`set_input_setpoint(TrajectorySetpoint.of(pos_sp, vel_sp, None, yaw))` then
+        `update(dt_s)`, for an input the caller has already found valid: pos_sp and vel_sp
+        each None or three finite floats (not both None), no acceleration setpoint, and the
+        states finite where PX4's check needs them (position if pos_sp is given; velocity and
+        its derivative). The cascade's per-tick path.
+
+        `_position_control` and the head of `_velocity_control` written out for finite
+        values (no "not set" axis to skip: the same operations in the same order, without
+        the NaN checks), the thrust and integrator tail (`_acc_to_thrust`) shared; should a
+        sum come out non-finite (overflow) the plain methods run instead. So the results are
+        the same bits as `update`'s (tests/test_sim_perf_equivalence.py); `input` is left as
+        it was (only `update` reads it)."""
+        isf = is_finite
+        psp = pos_sp if pos_sp is not None else [NAN, NAN, NAN]
+        self.pos_sp = list(psp)
+        st = self.states
+        self.yaw_sp = yaw if isf(yaw) else st.yaw
+        self.yawspeed_sp = 0.0
+        if pos_sp is not None:
+            kp, pst = self.pos_p, st.position
+            c0 = kp[0] * (pos_sp[0] - pst[0])
+            c1 = kp[1] * (pos_sp[1] - pst[1])
+            c2 = kp[2] * (pos_sp[2] - pst[2])
+            if vel_sp is not None:
+                v0, v1, v2 = vel_sp[0] + c0, vel_sp[1] + c1, vel_sp[2] + c2
+            else:
+                v0, v1, v2 = c0, c1, c2
+            ok = isf(c0 + c1 + c2)
+        else:
+            v0, v1, v2 = vel_sp
+            c0 = c1 = 0.0
+            ok = True
+        if ok and isf(v0 + v1 + v2):
+            v0, v1 = constrain_xy((c0, c1), (v0 - c0, v1 - c1), self.vel_max_xy)
+            lo, hi = -self.vel_max_up, self.vel_max_down
+            v2 = lo if lo > v2 else v2  # min(max(v2, lo), hi), as the builtins compare
+            v2 = hi if hi < v2 else v2
+            self.vel_sp = [v0, v1, v2]
+            vel, vacc = st.velocity, st.acceleration
+            kp, kd, vi = self.vel_p, self.vel_d, self.vel_int
+            e0, e1, e2 = v0 - vel[0], v1 - vel[1], v2 - vel[2]
+            ax = kp[0] * e0 + vi[0] - kd[0] * vacc[0]
+            ay = kp[1] * e1 + vi[1] - kd[1] * vacc[1]
+            az = kp[2] * e2 + vi[2] - kd[2] * vacc[2]
+            if isf(ax + ay + az):
+                return self._acc_to_thrust(dt_s, ax, ay, az, e0, e1, e2, True, True, True)
+        self._position_control(psp, vel_sp if vel_sp is not None else _NAN3)
+        return self._velocity_control(dt_s, _NAN3)
+
+    def _position_control(self, psp: list[float] | None = None,
+                          vff: list[float] | None = None) -> None:
+        """Position P -> `vel_sp`, on the input's setpoint (or the given psp / vff)."""
+        st = self.states
         isf = is_finite
         kp = self.pos_p
-        psp, pst, vff = sp.position, st.position, sp.velocity
+        if psp is None:
+            psp, vff = self.input.position, self.input.velocity
+        pst = st.position
         # position P correction (NaN where no position is set), added NaN-aware to the
         # velocity feed-forward (add_if_not_nan written out per axis)
         c0 = kp[0] * (psp[0] - pst[0]) if isf(psp[0]) else NAN
@@ -261,8 +319,9 @@ class PositionControl:
             v2 = min(max(v2, -self.vel_max_up), self.vel_max_down)
         self.vel_sp = [v0, v1, v2]
 
-    def _velocity_control(self, dt_s: float) -> bool:
-        sp, st = self.input, self.states
+    def _velocity_control(self, dt_s: float, acc_ff: list[float] | None = None) -> bool:
+        """Velocity PID + acceleration feed-forward (the input's, or acc_ff) -> thrust."""
+        st = self.states
         isf = is_finite
         vel_sp = self.vel_sp
         s0, s1, s2 = vel_sp
@@ -271,7 +330,7 @@ class PositionControl:
         e0 = s0 - vel[0] if h0 else 0.0
         e1 = s1 - vel[1] if h1 else 0.0
         e2 = s2 - vel[2] if h2 else 0.0
-        ax, ay, az = sp.acceleration
+        ax, ay, az = self.input.acceleration if acc_ff is None else acc_ff
         kp, kd, vi = self.vel_p, self.vel_d, self.vel_int
         # velocity PID added NaN-aware to the acceleration feed-forward
         if h0:
@@ -283,14 +342,26 @@ class PositionControl:
         if h2:
             pid = kp[2] * e2 + vi[2] - kd[2] * vacc[2]
             az = (pid if not isf(az) else az + pid) if isf(pid) else az
+        return self._acc_to_thrust(dt_s, ax, ay, az, e0, e1, e2, h0, h1, h2)
+
+    def _acc_to_thrust(self, dt_s: float, ax: float, ay: float, az: float, e0: float,
+                       e1: float, e2: float, h0: bool, h1: bool, h2: bool) -> bool:
+        """Acceleration setpoint -> thrust with the limits, then the anti-windup and the
+        velocity integrators (on the axes whose velocity is controlled: h0..h2) from the
+        velocity errors e0..e2; False when a result is not finite."""
         self.acc_sp = [ax, ay, az]
+        kp, vi = self.vel_p, self.vel_int
         hover = self.hover_thrust
         # acceleration -> thrust, horizontal and vertical decoupled
         n = math.sqrt(ax * ax + ay * ay + GRAVITY_M_S2 * GRAVITY_M_S2)
         bz = limit_tilt((-ax / n, -ay / n, GRAVITY_M_S2 / n), (0.0, 0.0, 1.0),
                         self.tilt_max_rad)
         thrust_ned_z = az * (hover / GRAVITY_M_S2) - hover
-        collective = min(thrust_ned_z / bz[2], -self.thr_min)
+        # (min / max written as the builtins compare: max(a, b) = b if b > a else a; the
+        # builtins' generic call costs more than the rest of a line here)
+        collective = thrust_ned_z / bz[2]
+        lim = -self.thr_min
+        collective = lim if lim < collective else collective
         tx, ty, tz = bz[0] * collective, bz[1] * collective, bz[2] * collective
 
         # vertical anti-windup at the thrust limits
@@ -299,9 +370,13 @@ class PositionControl:
         # vertical priority keeping a horizontal margin
         txy = math.hypot(tx, ty)
         thr_max2 = self.thr_max * self.thr_max
-        margin = min(txy, self.thr_xy_margin)
-        tz = max(tz, -math.sqrt(max(thr_max2 - margin * margin, 0.0)))
-        txy_max = math.sqrt(max(thr_max2 - tz * tz, 0.0))
+        margin = self.thr_xy_margin
+        margin = margin if margin < txy else txy
+        x = thr_max2 - margin * margin
+        lim = -math.sqrt(0.0 if x < 0.0 else x)
+        tz = lim if lim > tz else tz
+        x = thr_max2 - tz * tz
+        txy_max = math.sqrt(0.0 if x < 0.0 else x)
         if txy > txy_max and txy > 0.0:
             tx, ty = tx / txy * txy_max, ty / txy * txy_max
         # horizontal tracking anti-reset windup towards the achievable acceleration
@@ -318,7 +393,9 @@ class PositionControl:
             vi[1] += ki[1] * e1 * dt_s
         if h2:
             vi[2] += ki[2] * e2 * dt_s
-        vi[2] = min(max(vi[2], -GRAVITY_M_S2), GRAVITY_M_S2)
+        x = vi[2]
+        x = -GRAVITY_M_S2 if x < -GRAVITY_M_S2 else x
+        vi[2] = GRAVITY_M_S2 if x > GRAVITY_M_S2 else x
         self.thr_sp = (tx, ty, tz)
         isfin = math.isfinite
         return (isfin(ax) and isfin(ay) and isfin(az) and isfin(tx) and isfin(ty)
