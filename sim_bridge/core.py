@@ -2,7 +2,8 @@
 
 The contract the autopilot, the MAVLink endpoint and the in-process GCS adapter use:
 arm/disarm, a held setpoint (or an auto task), fixed-rate stepping, truth and estimate,
-land detection, battery, sensor health, events. Loop rates (derived from physics_hz):
+land detection (sim_bridge.land_detector), battery, sensor health, events. Loop rates
+(derived from physics_hz):
 
 - physics and body-rate loop: physics_hz (400 Hz default);
 - attitude loop: ATTITUDE_HZ (200 Hz);
@@ -49,6 +50,7 @@ from sim_bridge.control.cascade import Cascade, param_value
 from sim_bridge.control.flight_tasks import FlightTask, TaskContext
 from sim_bridge.control.mixer import HexaMixer
 from sim_bridge.jsbsim_model import JSBSimHexa, step_calls, unit_quat_from_euler
+from sim_bridge.land_detector import LandDetector
 from sim_bridge.sih_plant import PlantFactory
 from sim_bridge.world import World
 
@@ -56,8 +58,6 @@ log = logging.getLogger(__name__)
 
 OUTER_HZ = 100.0
 ATTITUDE_HZ = 200.0
-# PX4 land detector: "low thrust" is below thr_min + this fraction of (hover - thr_min).
-LAND_LOW_THRUST_FRACTION = 0.3
 BATTERY_DT_S = 0.1  # battery model update interval (10 Hz: it changes slowly)
 
 _MODE_IDLE = 0  # armed, rotors at zero thrust (on the ground)
@@ -148,10 +148,7 @@ class SimCore:
         self._thrust_norm_sp = 0.0
         self._direct_thrusts = list(self._zero)
         self._thrusts_cmd = list(self._zero)
-        self._landed = True
-        self._land_timer_s = 0.0
-        self._landed_since_s: float | None = 0.0
-        self._has_flown = False
+        self._land = LandDetector(*self._land_params())
         self._collision = _Collision()
         self._offset = (0.0, 0.0, 0.0)
         self.estimate_reset_counter = 0
@@ -220,7 +217,7 @@ class SimCore:
     @property
     def landed(self) -> bool:
         """PX4-like land detector state."""
-        return self._landed
+        return self._land.landed
 
     @property
     def wind_ned_m_s(self) -> np.ndarray:
@@ -278,9 +275,7 @@ class SimCore:
         its landed-disarm timer on arming)."""
         if not self._armed and not self._killed:
             self._armed = True
-            self._has_flown = False
-            if self._landed:
-                self._landed_since_s = self.t_s
+            self._land.on_arm(self.t_s)
             self.cascade.reset()
             self._yaw_sp = self._fdm.euler_rad()[2]
             self._emit("armed")
@@ -328,12 +323,16 @@ class SimCore:
         self.cascade.set_params(self.params)
         self._refresh_params()
 
-    def _refresh_params(self) -> None:
+    def _land_params(self) -> tuple[float, float, float]:
         p = self.params
-        self._p_lnd_z_vel = param_value(p, "LNDMC_Z_VEL_MAX")
-        self._p_lnd_xy_vel = param_value(p, "LNDMC_XY_VEL_MAX")
-        self._p_lnd_trig = param_value(p, "LNDMC_TRIG_TIME")
-        self._p_disarm_land = param_value(p, "COM_DISARM_LAND")
+        return (param_value(p, "LNDMC_Z_VEL_MAX"), param_value(p, "LNDMC_XY_VEL_MAX"),
+                param_value(p, "LNDMC_TRIG_TIME"))
+
+    def _refresh_params(self) -> None:
+        land = self._land
+        land.z_vel_max_m_s, land.xy_vel_max_m_s, land.trig_time_s = self._land_params()
+        self._p_lnd_z_vel = land.z_vel_max_m_s
+        self._p_disarm_land = param_value(self.params, "COM_DISARM_LAND")
 
     def drain_events(self) -> list[SimEvent]:
         """Events since the last drain."""
@@ -353,6 +352,7 @@ class SimCore:
         fdm_step, (get_p, get_q, get_r), (get_phi, get_theta, get_psi) = step_calls(self._fdm)
         casc = self.cascade
         update_rates = casc.update_rates
+        land = self._land  # its .landed changes only in _outer_tick
         dt = self.dt_s
         od = self._outer_div
         ad = self._att_div
@@ -368,10 +368,10 @@ class SimCore:
                     self._rate_sp = casc.update_attitude(self._q_cache, self._q_sp,
                                                          self._yaw_rate_ff)
                 thrusts = update_rates(dt, (get_p(), get_q(), get_r()), self._rate_sp,
-                                       self._thrust_norm_sp, self._landed)
+                                       self._thrust_norm_sp, land.landed)
             elif mode == _MODE_RATE:
                 thrusts = update_rates(dt, (get_p(), get_q(), get_r()), self._rate_sp,
-                                       self._thrust_norm_sp, self._landed)
+                                       self._thrust_norm_sp, land.landed)
             elif mode == _MODE_DIRECT:
                 thrusts = self._direct_thrusts
             else:
@@ -417,14 +417,14 @@ class SimCore:
                       else self._thrust_norm_sp if mode == _MODE_DIRECT else 0.0)
         phi, theta, _ = fdm.euler_rad()
         self.cascade.update_hover_estimate(
-            dt, acc_down, self._landed, collective * math.cos(phi) * math.cos(theta), ea,
+            dt, acc_down, self._land.landed, collective * math.cos(phi) * math.cos(theta), ea,
             float(self.home_ned_m[2]) - self._est_pos[2], self._armed)
         self._est_vel_prev = self._est_vel
         self._battery_dt += dt
         if self._battery_dt >= BATTERY_DT_S - 1e-9:
             self.battery.update(self._battery_dt, fdm.rotor_thrust_n, self._armed)
             self._battery_dt = 0.0
-        if self._armed and self._landed:  # (_auto_disarm's own guard, without its frame)
+        if self._armed and self._land.landed:  # (_auto_disarm's own guard, without its frame)
             self._auto_disarm()
         self._run_controller(t, dt)
 
@@ -466,56 +466,21 @@ class SimCore:
         c.in_contact = bool(hits)
 
     def _update_land_detector(self, dt: float) -> None:
-        fdm = self._fdm
-        ground = fdm.on_ground()
-        if not self._armed or self._killed:
-            new_landed = ground and max(abs(v) for v in self._truth_vel) < 0.5
-            if new_landed != self._landed:
-                self._set_landed(new_landed)
-            return
-        if self._landed:
-            if not ground:
-                self._set_landed(False)
-            return
-        if not ground:
-            self._land_timer_s = 0.0
-            return
         casc = self.cascade
-        hover = casc.hover_thrust
-        thr_min = casc.gains.thr_min
-        low_thrust = self._thrust_norm_sp <= thr_min + LAND_LOW_THRUST_FRACTION * (hover - thr_min)
-        v = self._est_vel
-        slow = abs(v[2]) <= self._p_lnd_z_vel and math.hypot(v[0], v[1]) <= self._p_lnd_xy_vel
-        if slow and (low_thrust or self._mode == _MODE_IDLE):
-            self._land_timer_s += dt
-            if self._land_timer_s >= self._p_lnd_trig:
-                self._set_landed(True)
-        else:
-            self._land_timer_s = 0.0
-
-    def _set_landed(self, landed: bool) -> None:
-        self._landed = landed
-        self._land_timer_s = 0.0
-        if landed:
-            self._landed_since_s = self.t_s
-            if self._has_flown:
-                self._emit("landed")
-        else:
-            self._landed_since_s = None
-            if self._armed:
-                self._has_flown = True
-                self._emit("takeoff")
+        event = self._land.update(self.t_s, dt, self._armed, self._killed, self._fdm.on_ground(),
+                                  self._truth_vel, self._est_vel, self._thrust_norm_sp,
+                                  casc.hover_thrust, casc.gains.thr_min, self._mode == _MODE_IDLE)
+        if event is not None:
+            self._emit(event)
 
     def _auto_disarm(self) -> None:
-        if not self._armed or not self._landed:
+        if not self._armed or not self._land.landed:
             return
         task = self._task
         if task is not None and task.done and getattr(task, "disarm_when_done", False):
             self.disarm()
             return
-        delay = self._p_disarm_land
-        if (delay > 0.0 and self._has_flown and self._landed_since_s is not None
-                and self.t_s - self._landed_since_s >= delay):
+        if self._land.disarm_due(self.t_s, self._p_disarm_land):
             self.disarm()
 
     def _run_controller(self, t: float, dt: float) -> None:
@@ -527,7 +492,7 @@ class SimCore:
         sp: Setpoint | None
         if self._task is not None:
             sp = self._task.update(TaskContext(
-                t, self._est_pos, self._est_vel, self._fdm.euler_rad()[2], self._landed,
+                t, self._est_pos, self._est_vel, self._fdm.euler_rad()[2], self._land.landed,
                 self.params,
                 (float(self.home_ned_m[0]), float(self.home_ned_m[1]),
                  float(self.home_ned_m[2])),
@@ -548,9 +513,9 @@ class SimCore:
                 pos_sp, vel_ff, acc_ff = sp.pos_ned_m, sp.vel_ned_m_s, sp.acc_ned_m_s2
             q_sp, thrust = self.cascade.update_position(
                 dt, self._est_pos, self._est_vel, pos_sp, vel_ff, acc_ff, self._yaw_sp,
-                self._landed,
+                self._land.landed,
             )
-            if self._landed and not -self.cascade.pc.vel_sp[2] > self._p_lnd_z_vel:  # no climb
+            if self._land.landed and not -self.cascade.pc.vel_sp[2] > self._p_lnd_z_vel:  # no climb
                 self._mode = _MODE_IDLE
                 self._thrust_norm_sp = 0.0
                 self.cascade.rate_int = [0.0, 0.0, 0.0]
@@ -602,7 +567,7 @@ class SimCore:
     def status(self) -> dict[str, Any]:
         """A small summary for logs and CLIs."""
         return {
-            "t_s": self.t_s, "armed": self._armed, "landed": self._landed,
+            "t_s": self.t_s, "armed": self._armed, "landed": self._land.landed,
             "truth_pos_ned_m": list(self._truth_pos), "estimate_pos_ned_m": list(self._est_pos),
             "collisions": self._collision.count, "battery_remaining": self.battery.remaining,
         }

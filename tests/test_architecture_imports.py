@@ -31,6 +31,7 @@ PURE_FILES = (
     "sim_bridge/autopilot/geofence.py",  # fence areas and PX4's point-in-area tests
     "sim_bridge/autopilot/rtl_destination.py",  # home or rally point, as PX4's rtl.cpp chooses
     "sim_bridge/sih_plant.py",  # PX4's SIH multirotor equations, the reference plant
+    "sim_bridge/land_detector.py",  # PX4-like land detector and COM_DISARM_LAND timer
 )
 """Pure modules in rooms that are not: plain data in and out."""
 
