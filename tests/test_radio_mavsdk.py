@@ -139,7 +139,11 @@ async def _fly_and_measure(mavsdk, emu, budget) -> None:
     assert 0.75 * budget.downlink.streams_bytes_s < down_b_s < budget.downlink.total_bytes_s
     # MAVSDK re-sends setpoints at 20 Hz whatever the ground loop's rate: 65 B x ~20 Hz
     assert 0.8 * 1300 < up_b_s < budget.uplink.total_bytes_s
-    assert statuses and statuses[-1]["txbuf"] == 100
+    # the ground radio's host -> air buffer never fills: RADIO_STATUS txbuf (free %, in 8-byte
+    # steps) measured 99-100 over 40 reports, the last one 99 in a third of the runs (a
+    # setpoint frame queued at that instant: 65 B are 3 %); 90 allows three queued frames,
+    # far above PX4's first reaction at < 50 % (TxbufBackoff)
+    assert statuses and min(s["txbuf"] for s in statuses) >= 90, [s["txbuf"] for s in statuses]
     assert backoff.multiplier(time.monotonic()) == 1.0
     assert emu.error is None
 
