@@ -20,7 +20,12 @@ from pymavlink.dialects.v20 import common as mavlink  # noqa: E402
 
 from common.mavlink_signing import timestamp_now  # noqa: E402
 from gcs.logs.tlog import TlogRecorder, TlogWriter, split_frames  # noqa: E402
-from gcs.offboard.mavlink_relay import MavlinkRelay, RelayError, relayable  # noqa: E402
+from gcs.offboard.mavlink_relay import (  # noqa: E402
+    DOWNLINK_BATCH,
+    MavlinkRelay,
+    RelayError,
+    relayable,
+)
 from gcs.offboard.signing_proxy import SigningProxy  # noqa: E402
 from gcs.sim_launcher import free_udp_port  # noqa: E402
 
@@ -162,3 +167,45 @@ def test_the_tap_sees_every_frame_both_ways(signed):
     assert tap.got == got_mavsdk + up  # MAVSDK's side of the link, in order
     if not signed:
         assert got_mavsdk == down and got_vehicle == up
+
+
+@pytest.mark.parametrize("signed", [False, True])
+def test_the_uplink_never_waits_behind_a_telemetry_backlog(signed):
+    """A relay thread short of CPU finds hundreds of telemetry datagrams queued: MAVSDK's
+    setpoint queued behind them goes out after at most DOWNLINK_BATCH of them, not after the
+    whole backlog (it waited behind 256, 0.2-0.5 s on a loaded machine, and COM_OF_LOSS_T
+    took the vehicle to Hold)."""
+    port = free_udp_port()
+    tap = Tap()
+    url = f"udpin://127.0.0.1:{port}"
+    relay = SigningProxy(url, KEY, tap=tap) if signed else MavlinkRelay(url, tap)
+    relay.start()
+    mavsdk = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    mavsdk.bind(("127.0.0.1", relay.mavsdk_port))
+    vehicle = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    vehicle.bind(("127.0.0.1", 0))
+    vmav = _mav(key=KEY if signed else None)
+    try:
+        first = _lpn(vmav, 0)  # teaches the relay the vehicle's address
+        vehicle.sendto(first, ("127.0.0.1", port))
+        assert _drain(mavsdk, 0.3) == [first] or signed
+        backlog = [_lpn(vmav, i) for i in range(1, 301)]
+        gcs = _mav(sysid=245)
+        setpoint = bytes(mavlink.MAVLink_heartbeat_message(6, 8, 0, 0, 4, 3).pack(gcs))
+        tap.got.clear()
+        with relay._lock:  # the relay thread stalls at its next datagram, as when starved
+            for d in backlog:
+                vehicle.sendto(d, ("127.0.0.1", port))
+            mavsdk.sendto(setpoint, ("127.0.0.1", relay._msock.getsockname()[1]))
+            time.sleep(0.2)  # everything is queued in the kernel before the thread goes on
+        got_vehicle = _drain(vehicle, 1.0)
+        _drain(mavsdk, 0.3)
+    finally:
+        relay.stop()
+        mavsdk.close()
+        vehicle.close()
+    assert got_vehicle and len(tap.got) == len(backlog) + 1, len(tap.got)
+    position = tap.got.index(setpoint)
+    # the thread held one vehicle datagram when it stalled, then serves the uplink every
+    # DOWNLINK_BATCH downlink datagrams
+    assert position <= DOWNLINK_BATCH + 1, position

@@ -34,6 +34,13 @@ log = logging.getLogger("gcs.mavlink_relay")
 RECEIVE_BUFFER_BYTES = 1 << 20
 """Socket receive buffer asked for each side (the kernel may cap it, net.core.rmem_max)."""
 
+UPLINK_BATCH = 64
+"""MAVSDK -> vehicle datagrams forwarded per round: all there are, in practice."""
+DOWNLINK_BATCH = 8
+"""Vehicle -> MAVSDK datagrams forwarded per round before the uplink is looked at again."""
+MAX_ROUNDS = 64
+"""Rounds per wake-up before the stop flag and the signing timestamp are looked at again."""
+
 Tap = Callable[[bytes], None]
 """Receives one datagram's bytes (one or more MAVLink frames); must not block."""
 
@@ -169,25 +176,38 @@ class MavlinkRelay:
         assert self._vsock is not None and self._msock is not None
         while not self._stop.is_set():
             try:
-                ready, _, _ = select.select([self._vsock, self._msock], [], [], 0.1)
+                select.select([self._vsock, self._msock], [], [], 0.1)
             except (OSError, ValueError):
                 return
             self._before_batch()
-            for sock in ready:
-                for _ in range(256):
-                    try:
-                        data, addr = sock.recvfrom(65535)
-                    except (BlockingIOError, InterruptedError):
-                        break
-                    except OSError:
-                        break
-                    with self._lock:
-                        if sock is self._vsock:
-                            self._from_vehicle(data, addr)
-                        elif addr != ("127.0.0.1", self.mavsdk_port):
-                            self.stats.dropped_foreign_local += 1
-                        else:
-                            self._from_mavsdk(data, addr)
+            # The uplink first, and again after every few downlink datagrams: setpoints and
+            # commands are a few per tick, telemetry hundreds a second. Served in batches of
+            # 256 downlink datagrams, a relay thread short of CPU held MAVSDK's setpoints
+            # behind its telemetry backlog for 0.2-0.5 s while telemetry kept flowing, and the
+            # vehicle's COM_OF_LOSS_T (0.5 s) took it to Hold (tests/test_signing_flight.py).
+            for _ in range(MAX_ROUNDS):
+                up = self._serve(self._msock, UPLINK_BATCH)
+                down = self._serve(self._vsock, DOWNLINK_BATCH)
+                if up < 0 or down < 0 or up + down == 0:
+                    break
+
+    def _serve(self, sock: socket.socket, limit: int) -> int:
+        """Forward up to ``limit`` datagrams waiting on ``sock``; how many (-1: socket gone)."""
+        for n in range(limit):
+            try:
+                data, addr = sock.recvfrom(65535)
+            except (BlockingIOError, InterruptedError):
+                return n
+            except OSError:
+                return -1
+            with self._lock:
+                if sock is self._vsock:
+                    self._from_vehicle(data, addr)
+                elif addr != ("127.0.0.1", self.mavsdk_port):
+                    self.stats.dropped_foreign_local += 1
+                else:
+                    self._from_mavsdk(data, addr)
+        return limit
 
     def _from_vehicle(self, data: bytes, addr: tuple[str, int]) -> None:
         if self.mode == "udpin" and addr != self._vehicle:
