@@ -82,9 +82,10 @@ class Script:
 
 
 def speed_scaled_config(
-    tmp_path: Path, speed: float = 3.0, relaxed: bool = True, **kw
+    tmp_path: Path, speed: float, relaxed: bool = True, **kw
 ) -> RunnerConfig:
-    """Runner settings for a MAVLink simulator at `speed` x real time (3 in the MAVLink tests).
+    """Runner settings for a MAVLink simulator at `speed` x real time (the simulator's own
+    speed: 2 in the MAVLink mission tests, where the 50 Hz loop needs 100 Hz of wall clock).
 
     The simulator's link timers run on wall clock, so the offboard pre-stream, its timeout
     and the heartbeat link-loss limit are scaled (``timing_at_sim_speed``). With `relaxed`,

@@ -41,7 +41,9 @@ from tests.flight_kit import speed_scaled_config as config  # noqa: E402
 
 pytestmark = [pytest.mark.mavlink, pytest.mark.slow]
 
-SPEED = 3.0  # simulated seconds per wall-clock second (the watchdog test runs at 1)
+# simulated seconds per wall-clock second (the watchdog test runs at 1): the 50 Hz ground loop
+# then needs 100 Hz of wall clock, the ceiling docs/testing.md sets for wire flights
+SPEED = 2.0
 HOLD_CUSTOM_MODE = (4 << 16) | (3 << 24)
 RTL_CUSTOM_MODE = (4 << 16) | (5 << 24)
 
@@ -227,7 +229,7 @@ async def test_pilot_mode_change_stops_streaming_and_is_reported(tmp_path):
     assert "RETURN_TO_LAUNCH" in summary.reason and "not fighting" in summary.reason
     assert t_report - marks["t"] < 2.5 * SPEED  # reported within ~two heartbeats
     # the pilot's mode stands: from the first RTL heartbeat on, the GCS never takes the vehicle
-    # back to Offboard. RTL may land and disarm inside the 2.5 s window (a short line at 3x);
+    # back to Offboard. RTL may land and disarm inside the 2.5 s window (a short line at 2x);
     # the autopilot then switches itself to Hold, as PX4's Commander does on disarm after
     # Land/RTL (sim_bridge.autopilot.arming._after_disarm), so Hold after RTL is not the GCS.
     modes = [m for _, m in pilot.modes]

@@ -76,7 +76,7 @@ async def test_a_flight_leaves_a_tlog_like_its_record_and_a_ulog_the_vehicle_ser
     relay = MavlinkRelay(url, tlog.record)
     vehicle = MavsdkVehicle(relay.start(), clock=RealClock(speed=SPEED))
     try:
-        summary = await MissionRunner(vehicle, short_line(), config(tmp_path)).run()
+        summary = await MissionRunner(vehicle, short_line(), config(tmp_path, SPEED)).run()
         assert summary.outcome == "completed", (summary.reason, sim.log_text()[-2000:])
         assert summary.disarmed
         logs = VehicleLogs(vehicle.system)

@@ -71,7 +71,7 @@ def test_gcs_fly_sim_with_a_signing_key_flies_signed(tmp_path, capsys):
     key = tmp_path / "k.key"
     assert main(["link", "keygen", str(key)]) == 0
     capsys.readouterr()
-    rc = main(["fly", str(mission), "--sim", "--sim-speed", "3", "--signing-key", str(key),
+    rc = main(["fly", str(mission), "--sim", "--sim-speed", "2", "--signing-key", str(key),
                "--connect-timeout", "10", "--json"])
     out = json.loads(capsys.readouterr().out)
     assert rc == 0, out

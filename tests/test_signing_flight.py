@@ -24,7 +24,10 @@ from gcs.sim_launcher import SimProcess  # noqa: E402
 from tests.flight_kit import example_at, speed_scaled_config  # noqa: E402
 
 pytestmark = [pytest.mark.mavlink, pytest.mark.slow]
-SPEED = 3.0
+# 50 Hz ground loop x 2 = 100 Hz of wall clock, within docs/testing.md's rule for wire flights.
+# At 3 (150 Hz) a fresh-clone run beside a one-core busy loop achieved 32 ticks per simulated
+# second and 0.128 m RMS; at 2 beside the same loop, 0.080-0.082 m in six runs.
+SPEED = 2.0
 
 
 def _sim_rejected(log: str) -> int:
