@@ -136,8 +136,10 @@ def _drain(sock: socket.socket, seconds: float = 0.4) -> list[bytes]:
     return out
 
 
-@pytest.mark.parametrize("signed", [False, True])
-def test_the_tap_sees_every_frame_both_ways(signed):
+@contextlib.contextmanager
+def _relay_link(signed: bool):
+    """(relay, tap, MAVSDK's socket, the vehicle's socket, the relay's vehicle-side port): a
+    started plain relay or signing proxy on udpin, with sockets standing in for both ends."""
     port = free_udp_port()
     tap = Tap()
     url = f"udpin://127.0.0.1:{port}"
@@ -148,6 +150,16 @@ def test_the_tap_sees_every_frame_both_ways(signed):
     vehicle = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     vehicle.bind(("127.0.0.1", 0))
     try:
+        yield relay, tap, mavsdk, vehicle, port
+    finally:
+        relay.stop()
+        mavsdk.close()
+        vehicle.close()
+
+
+@pytest.mark.parametrize("signed", [False, True])
+def test_the_tap_sees_every_frame_both_ways(signed):
+    with _relay_link(signed) as (relay, tap, mavsdk, vehicle, port):
         vmav = _mav(key=KEY if signed else None)
         down = [_lpn(vmav, i) for i in range(50)]
         for d in down:
@@ -159,10 +171,6 @@ def test_the_tap_sees_every_frame_both_ways(signed):
         for u in up:
             mavsdk.sendto(u, ("127.0.0.1", relay._msock.getsockname()[1]))
         got_vehicle = _drain(vehicle)
-    finally:
-        relay.stop()
-        mavsdk.close()
-        vehicle.close()
     assert len(got_mavsdk) == 50 and len(got_vehicle) == 20
     assert tap.got == got_mavsdk + up  # MAVSDK's side of the link, in order
     if not signed:
@@ -175,21 +183,13 @@ def test_the_uplink_never_waits_behind_a_telemetry_backlog(signed):
     setpoint queued behind them goes out after at most DOWNLINK_BATCH of them, not after the
     whole backlog (it waited behind 256, 0.2-0.5 s on a loaded machine, and COM_OF_LOSS_T
     took the vehicle to Hold)."""
-    port = free_udp_port()
-    tap = Tap()
-    url = f"udpin://127.0.0.1:{port}"
-    relay = SigningProxy(url, KEY, tap=tap) if signed else MavlinkRelay(url, tap)
-    relay.start()
-    mavsdk = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    mavsdk.bind(("127.0.0.1", relay.mavsdk_port))
-    vehicle = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    vehicle.bind(("127.0.0.1", 0))
-    vmav = _mav(key=KEY if signed else None)
-    try:
+    with _relay_link(signed) as (relay, tap, mavsdk, vehicle, port):
+        vmav = _mav(key=KEY if signed else None)
         first = _lpn(vmav, 0)  # teaches the relay the vehicle's address
         vehicle.sendto(first, ("127.0.0.1", port))
-        assert _drain(mavsdk, 0.3) == [first] or signed
-        backlog = [_lpn(vmav, i) for i in range(1, 301)]
+        assert len(_drain(mavsdk, 0.3)) == 1
+        # 100 small datagrams: well inside a default 212992 B receive buffer (net.core.rmem_max)
+        backlog = [_lpn(vmav, i) for i in range(1, 101)]
         gcs = _mav(sysid=245)
         setpoint = bytes(mavlink.MAVLink_heartbeat_message(6, 8, 0, 0, 4, 3).pack(gcs))
         tap.got.clear()
@@ -200,10 +200,6 @@ def test_the_uplink_never_waits_behind_a_telemetry_backlog(signed):
             time.sleep(0.2)  # everything is queued in the kernel before the thread goes on
         got_vehicle = _drain(vehicle, 1.0)
         _drain(mavsdk, 0.3)
-    finally:
-        relay.stop()
-        mavsdk.close()
-        vehicle.close()
     assert got_vehicle and len(tap.got) == len(backlog) + 1, len(tap.got)
     position = tap.got.index(setpoint)
     # the thread held one vehicle datagram when it stalled, then serves the uplink every
