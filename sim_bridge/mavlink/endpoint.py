@@ -49,7 +49,12 @@ from sim_bridge.mavlink.offboard import OffboardDecoder
 from sim_bridge.mavlink.params import ParamProtocol
 from sim_bridge.mavlink.range_streams import RANGE_STREAMS, RangeStreams
 from sim_bridge.mavlink.signing import VehicleSigning
-from sim_bridge.mavlink.streams import NORMAL_RATES_HZ, ONBOARD_RATES_HZ, STREAM_NAMES
+from sim_bridge.mavlink.streams import (
+    NORMAL_RATES_HZ,
+    ONBOARD_RATES_HZ,
+    STREAM_IDS,
+    STREAM_NAMES,
+)
 from sim_bridge.mavlink.telemetry import TelemetryBuilder
 
 log = logging.getLogger("sim_bridge.mavlink")
@@ -149,6 +154,9 @@ class MavlinkBridge:
                                         self._warn_limited)
         self.param_protocol = ParamProtocol(self.core, self.outbox)
         self.range = RangeStreams(self.core)
+        for link in self.links:  # a range stream counts against the link once its sensor is up
+            for name in RANGE_STREAMS:
+                link.streams.set_advertised(STREAM_IDS[name], self.range.advertised(name))
         self.missions = MissionProtocol(self.autopilot, self.outbox,
                                         lambda: self.telemetry.build("MISSION_CURRENT"))
         self.component_metadata = ComponentMetadataServer(
@@ -197,6 +205,7 @@ class MavlinkBridge:
         finally:
             for link in self.links:
                 counters = {k: v for k, v in vars(link.stats).items() if k != "sent_by_name"}
+                counters["stream_rate_mult"] = round(link.streams.rate_mult, 4)
                 log.info("link %s counters: %s", link.name, json.dumps(counters))
             self.close()
 
@@ -353,11 +362,17 @@ class MavlinkBridge:
     def _send_streams(self, link: Link, now: float) -> None:
         for msg_id in link.streams.due(now):
             name = STREAM_NAMES[msg_id]
+            # the streams fit the data rate (rate_mult); other traffic (parameters, missions,
+            # logs) can still fill the line, and then a frame is lost as PX4 loses one when
+            # its TX buffer lacks room (Mavlink::send_start: counted as a TX error)
             if not link.has_budget(60) and name != "HEARTBEAT":
                 link.stats.tx_dropped += 1
                 continue
-            msg = (self.range.build(name, link) if name in RANGE_STREAMS
-                   else self.telemetry.build(name))
+            if name in RANGE_STREAMS:
+                msg = self.range.build(name, link)
+                link.streams.set_advertised(msg_id, self.range.advertised(name))
+            else:
+                msg = self.telemetry.build(name)
             if msg is not None:
                 link.send(msg)
 
@@ -372,7 +387,8 @@ class MavlinkBridge:
             "lag_resets": self.lag_resets,
             "busy_s": self.busy_s,
             "links": {
-                link.name: {**vars(link.stats), "signing": self.signing.counters(link)}
+                link.name: {**vars(link.stats), "signing": self.signing.counters(link),
+                            "stream_rate_mult": link.streams.rate_mult}
                 for link in self.links
             },
             "signing": {"active": self.signing.active, "mode": self.signing.mode,

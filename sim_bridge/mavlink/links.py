@@ -161,7 +161,7 @@ class UdpLink(Link):
                  remote: tuple[str, int], bind: tuple[str, int] = ("127.0.0.1", 0),
                  clock: Any = time.monotonic, partner_any: bool = False):
         super().__init__(name, sysid, rates_hz)
-        self.streams.data_rate_b_s = UDP_DATA_RATE_B_S
+        self.streams.set_data_rate(UDP_DATA_RATE_B_S)
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         self.sock.setblocking(False)
         with contextlib.suppress(OSError):  # room for bursts (parameter and mission floods)
@@ -256,7 +256,7 @@ class SerialLink(Link):
         import serial  # pyserial; imported here so UDP-only runs do not need a tty layer
 
         self.port = serial.Serial(device, baudrate=baud, timeout=0, write_timeout=0)
-        self.streams.data_rate_b_s = baud / 20.0  # PX4: half the serial bandwidth
+        self.streams.set_data_rate(baud / 20.0)  # PX4 with MAV_x_RATE 0: half the line
         self.bytes_per_s = 0.8 * baud / 10.0
         self._tokens = self.bytes_per_s * 0.1
         self._token_t = time.monotonic()

@@ -45,6 +45,10 @@ class RangeStreams:
         if self.suite.active:
             self.suite.update(self.core)
 
+    def advertised(self, name: str) -> bool:
+        """Whether ``name``'s sensor has published a frame (PX4: its uORB topic exists)."""
+        return _SENSOR_OF[name] in self.suite.latest
+
     def build(self, name: str, link: Any = None) -> Any:
         """The newest ``name`` message not yet sent on ``link``, or None."""
         self.update()
