@@ -192,7 +192,12 @@ class MavlinkRelay:
                     break
 
     def _serve(self, sock: socket.socket, limit: int) -> int:
-        """Forward up to ``limit`` datagrams waiting on ``sock``; how many (-1: socket gone)."""
+        """Forward up to ``limit`` datagrams waiting on ``sock``; how many were forwarded.
+
+        -1 when the socket reported an error instead: closed, or an ICMP refusal left by an
+        earlier send to a peer that was not listening (ECONNREFUSED); the caller ends the round
+        and the next ``select`` decides.
+        """
         for n in range(limit):
             try:
                 data, addr = sock.recvfrom(65535)
