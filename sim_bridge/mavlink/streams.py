@@ -122,12 +122,14 @@ class StreamSchedule:
 
     def set_advertised(self, msg_id: int, advertised: bool) -> None:
         """Whether ``msg_id``'s source exists (counts towards the link's load when it does)."""
-        if advertised == (msg_id in self._unadvertised):
-            if advertised:
-                self._unadvertised.discard(msg_id)
-            else:
-                self._unadvertised.add(msg_id)
-            self._update_rate_mult()
+        was_advertised = msg_id not in self._unadvertised
+        if advertised == was_advertised:
+            return
+        if advertised:
+            self._unadvertised.discard(msg_id)
+        else:
+            self._unadvertised.add(msg_id)
+        self._update_rate_mult()
 
     def load_b_s(self) -> tuple[float, float]:
         """What the streams would send at their set intervals [bytes/s]: (constant, others)."""
