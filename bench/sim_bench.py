@@ -9,6 +9,9 @@ Baseline, measured in the same run on the same aircraft model: a bare FGFDMExec.
 at 400 Hz with no property access. Figures are medians over `repeats` runs, interleaved;
 the ratio closed/bare shows what our Python costs. Target (issue 17), on CPU time: closed
 loop >= 100x real time (aim 150x) and closed/bare >= 0.33; `meets_target` judges both.
+`hot_loop` says whether the closed loop ran the compiled per-step kernels (sim_bridge.hotloop,
+the default when built) or the pure-Python path; with the kernels, the pure-Python closed
+loop is measured too in the same run (`python_*`), the in-run baseline.
 On a shared machine the CPU figures still move with the load (caches, SMT siblings): compare
 builds in one run, interleaved, as docs/benchmarks.md does.
 """
@@ -31,7 +34,7 @@ AIM_RTF = 150.0
 TARGET_RATIO = 0.33  # closed over bare JSBSim, CPU time
 
 
-def _closed_loop_rtf(duration_s: float) -> tuple[float, float]:
+def _closed_loop_rtf(duration_s: float, compiled: bool | None = None) -> tuple[float, float]:
     from contract.setpoints import VelocitySetpoint
     from gcs.mission.io import mission_from_dict
     from gcs.mission.sequencer import Sequencer
@@ -43,7 +46,7 @@ def _closed_loop_rtf(duration_s: float) -> tuple[float, float]:
     raw["defaults"] = {"speed": 1.0, "convergence_speed": 1.0, "k_f": 8.0}
     raw["segments"][0]["turns"] = 100.0
     mission = mission_from_dict(raw)
-    core = SimCore("custom_hexa", physics_hz=400.0)
+    core = SimCore("custom_hexa", physics_hz=400.0, compiled=compiled)
     core.arm()
     core.set_task(Takeoff(alt_m=1.2))
     while not core.task.done:
@@ -80,15 +83,24 @@ def run(duration_s: float = 20.0, repeats: int = 3, **_: Any) -> dict[str, Any]:
     *_rtf figures use wall-clock time; *_cpu_rtf use this process's CPU time (on a shared,
     busy machine the CPU figures show what the code costs, the wall figures what you get).
     """
-    closed, bare = [], []
+    from sim_bridge import hotloop
+
+    compiled = hotloop.kernels() is not None
+    closed, bare, python = [], [], []
     for _ in range(repeats):
         closed.append(_closed_loop_rtf(duration_s))
         bare.append(_bare_rtf(duration_s))
+        if compiled:  # the pure-Python reference path, measured in the same run
+            python.append(_closed_loop_rtf(duration_s, compiled=False))
     c = statistics.median(x[0] for x in closed)
     b = statistics.median(x[0] for x in bare)
     c_cpu = statistics.median(x[1] for x in closed)
     b_cpu = statistics.median(x[1] for x in bare)
+    py_cpu = statistics.median(x[1] for x in python) if python else c_cpu
     return {
+        "hot_loop": "compiled" if compiled else "python",
+        "python_closed_loop_cpu_rtf": round(py_cpu, 1),
+        "python_closed_over_bare_cpu": round(py_cpu / b_cpu, 3),
         "closed_loop_rtf": round(c, 1),
         "bare_jsbsim_rtf": round(b, 1),
         "closed_over_bare": round(c / b, 3),
@@ -107,6 +119,7 @@ def run(duration_s: float = 20.0, repeats: int = 3, **_: Any) -> dict[str, Any]:
         "bare_jsbsim_rtf_runs": [round(x[0], 1) for x in bare],
         "closed_loop_cpu_rtf_runs": [round(x[1], 1) for x in closed],
         "bare_jsbsim_cpu_rtf_runs": [round(x[1], 1) for x in bare],
+        "python_closed_loop_cpu_rtf_runs": [round(x[1], 1) for x in python],
     }
 
 

@@ -45,6 +45,7 @@ from contract.setpoints import (
     VelocitySetpoint,
 )
 from contract.state import VehicleState
+from sim_bridge import hotloop
 from sim_bridge.battery import Battery
 from sim_bridge.control.cascade import Cascade, param_value
 from sim_bridge.control.flight_tasks import FlightTask, TaskContext
@@ -99,16 +100,22 @@ class SimCore:
         seed: int = 0,
         physics_hz: float = 400.0,
         plant: PlantFactory | None = None,
+        compiled: bool | None = None,
     ):
         """`plant`: builds the physics from (spec, physics_hz) instead of the vehicle's
-        JSBSim model, e.g. PX4's SIH equations (`sim_bridge.sih_plant.sih_plant_factory`)."""
+        JSBSim model, e.g. PX4's SIH equations (`sim_bridge.sih_plant.sih_plant_factory`).
+        `compiled`: the per-step kernels of `sim_bridge.hotloop` for the rate loop, the mix
+        and the JSBSim motor model (None: when built, unless STREAMLINE_PURE_PYTHON is set;
+        False: all Python; True: required). The flight is the same bits either way."""
         self.vehicle = vehicle
         self.spec: VehicleSpec = load_vehicle_spec(vehicle)
         self.params: ParamSet = params if params is not None else load_vehicle_params(vehicle)
         self.world: World = world if world is not None else World()
         self.seed = int(seed)
         self.physics_hz = float(physics_hz)
-        self._fdm = (plant if plant is not None else JSBSimHexa)(self.spec, physics_hz)
+        kernels = hotloop.kernels(compiled)
+        self._fdm = (plant(self.spec, physics_hz) if plant is not None
+                     else JSBSimHexa(self.spec, physics_hz, compiled=kernels is not None))
         self.dt_s = self._fdm.dt_s
         self._outer_div = max(1, round(physics_hz / OUTER_HZ))
         self._att_div = max(1, round(physics_hz / ATTITUDE_HZ))
@@ -116,6 +123,8 @@ class SimCore:
         self.att_dt_s = self._att_div * self.dt_s
         self.mixer = HexaMixer.from_spec(self.spec)
         self.cascade = Cascade(self.mixer, self.params, self.spec.hover_thrust_norm)
+        if kernels is not None:
+            self.cascade.use_rate_kernel(kernels.rate_mix6)
         self._wind = self.world.make_wind(self.seed)
         self._rng = random.Random(f"estimate:{self.seed}")
         self.battery = Battery(

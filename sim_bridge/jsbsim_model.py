@@ -31,6 +31,7 @@ from pathlib import Path
 import jsbsim
 
 from airframe.spec import VehicleSpec, load_vehicle_spec
+from sim_bridge import hotloop
 
 log = logging.getLogger(__name__)
 
@@ -333,7 +334,10 @@ class JSBSimHexa:
         origin_lat_deg: float = DEFAULT_ORIGIN_LAT_DEG,
         origin_lon_deg: float = DEFAULT_ORIGIN_LON_DEG,
         models_dir: Path = MODELS_DIR,
+        compiled: bool | None = None,
     ):
+        """compiled: the per-step motor model from `sim_bridge.hotloop` (None: when built and
+        not turned off by STREAMLINE_PURE_PYTHON; False: the Python `_step6`; True: required)."""
         if not (physics_hz > 0 and math.isfinite(physics_hz)):
             raise ValueError(f"physics_hz must be a positive number, got {physics_hz}")
         self.spec = spec
@@ -436,8 +440,17 @@ class JSBSimHexa:
         # `rates_frd`'s getters, for SimCore's per-step loop (p, q, r [rad/s])
         self.rate_getters = (self._get_p, self._get_q, self._get_r)
         self.euler_getters = (self._get_phi, self._get_theta, self._get_psi)  # `euler_rad`'s
-        # `step` for exactly one command per rotor, without the dispatch (SimCore's loop)
+        # `step` for exactly one command per rotor, without the dispatch (SimCore's loop):
+        # six rotors take `_step6` or its compiled twin, the same bits
         self.step_all = self._step6 if self._six else self.step_reference
+        kernels = hotloop.kernels(compiled)
+        if self._six and kernels is not None:
+            self._motor6 = kernels.motor6
+            self._motor6_consts = (ct, self._w_max, self._a_up, self._a_down, _AXIAL_PER_FPS,
+                                   N_TO_LBF, NM_TO_LBFFT, *self._yaw_gain)
+            self._motor6_setters = (*self._force_setters, self._set_moment, self._set_speed_sum)
+            self.step_all = self._step6_compiled
+        self.compiled = self._six and kernels is not None  # `step` runs the compiled twin
 
     # -- stepping
     @property
@@ -451,10 +464,11 @@ class JSBSimHexa:
         """Advance one physics step with per-rotor thrust commands [N] (clipped to limits).
 
         The per-step hot path: six commands on a six-rotor model go through `_step6` (the
-        motor model unrolled), anything else through `step_reference`; the two give the same
-        bits (tests/test_sim_perf_equivalence.py)."""
+        motor model unrolled) or its compiled twin (`compiled`), anything else through
+        `step_reference`; all give the same bits (tests/test_sim_perf_equivalence.py,
+        tests/test_sim_hotloop_compiled.py)."""
         if self._six and len(thrust_cmd_n) == 6:
-            self._step6(thrust_cmd_n)
+            self.step_all(thrust_cmd_n)
         else:
             self.step_reference(thrust_cmd_n)
 
@@ -511,6 +525,13 @@ class JSBSimHexa:
                          * NM_TO_LBFFT)
         self._set_speed_sum(0.0 + w0 + w1 + w2 + w3 + w4 + w5)
         self._run()
+        self.t_s += self.dt_s
+
+    def _step6_compiled(self, thrust_cmd_n: list[float]) -> None:
+        """`_step6` with its arithmetic and property calls in C (`sim_bridge/_hotloop.c`,
+        `motor6`): the same operations in the same order, the same bits."""
+        self._motor6(thrust_cmd_n, self.rotor_speed_rad_s, self.rotor_thrust_n,
+                     self._motor6_consts, self._get_w_aero, self._motor6_setters, self._run)
         self.t_s += self.dt_s
 
     def step_reference(self, thrust_cmd_n: list[float]) -> None:

@@ -160,15 +160,10 @@ def test_short_closed_loop_flight_matches_the_numbers_before_the_speed_up():
         assert got[key] == pytest.approx(want, abs=PINNED_TOL, rel=0.0), key
 
 
-@pytest.mark.parametrize("vehicle", VEHICLES)
-def test_unrolled_motor_model_step_is_the_reference_loop_bit_for_bit(vehicle):
-    """`JSBSimHexa.step` (six rotors: `_step6`) against `step_reference` on two models fed
-    the same commands: negative, zero, above-limit and ordinary ones, spin-up and spin-down
-    (every branch of the motor model), airborne and on the ground."""
-    from sim_bridge.jsbsim_model import JSBSimHexa
-
-    spec = load_vehicle_spec(vehicle)
-    fast, ref = JSBSimHexa(spec), JSBSimHexa(spec)
+def assert_same_motor_steps(spec, fast, fast_step, ref, ref_step) -> None:
+    """Feeds two JSBSimHexa models the same 1600 commands (negative, zero, above-limit and
+    ordinary ones, spin-up and spin-down: every branch of the motor model, airborne and on
+    the ground) through the given step functions; their states must stay the same bits."""
     rng = random.Random(11)
     m = spec.max_thrust_n
     clipped = airborne = 0
@@ -177,15 +172,27 @@ def test_unrolled_motor_model_step_is_the_reference_loop_bit_for_bit(vehicle):
         cmd = [rng.uniform(-0.1, 1.3) * m * level for _ in range(6)]
         if i % 7 == 0:
             cmd[i % 6] = 0.0
-        fast.step(cmd)
-        ref.step_reference(cmd)
+        fast_step(cmd)
+        ref_step(cmd)
         assert fast.rotor_speed_rad_s == ref.rotor_speed_rad_s
         assert fast.rotor_thrust_n == ref.rotor_thrust_n
         assert fast.position_ned_m() == ref.position_ned_m()
+        assert fast.velocity_ned_m_s() == ref.velocity_ned_m_s()
         assert fast.rates_frd() == ref.rates_frd() and fast.euler_rad() == ref.euler_rad()
+        assert fast.t_s == ref.t_s
         clipped += max(cmd) > m  # a speed command above the rotor limit, clipped
         airborne += not fast.on_ground()
     assert clipped > 100 and 200 < airborne < 1500  # the limit and both ground states
+
+
+@pytest.mark.parametrize("vehicle", VEHICLES)
+def test_unrolled_motor_model_step_is_the_reference_loop_bit_for_bit(vehicle):
+    """`JSBSimHexa.step` (six rotors: `_step6`) against `step_reference`."""
+    from sim_bridge.jsbsim_model import JSBSimHexa
+
+    spec = load_vehicle_spec(vehicle)
+    fast, ref = JSBSimHexa(spec, compiled=False), JSBSimHexa(spec, compiled=False)
+    assert_same_motor_steps(spec, fast, fast.step, ref, ref.step_reference)
 
 
 def test_checked_position_update_is_the_plain_update_bit_for_bit():

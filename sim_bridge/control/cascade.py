@@ -178,6 +178,9 @@ class Cascade:
         self.allocated_thrust_norm = 0.0
         self._dgyro_dt = -1.0
         self._dgyro_alpha = 1.0
+        self._rate_kernel = None  # `use_rate_kernel`: the compiled rate loop + mix, if any
+        self._mix6: tuple[float, ...] = ()
+        self._torque_out = [0.0, 0.0, 0.0]  # the compiled path's torques when saturated
         self.hte: HoverThrustEstimator | None = None
         self.set_params(params)
         self.reset()
@@ -185,6 +188,7 @@ class Cascade:
     def set_params(self, params: ParamSet) -> None:
         """Re-read gains and limits (takes effect at the next update)."""
         self.gains = g = CascadeGains.from_params(params)
+        self._gains15: tuple[float, ...] | None = None  # the compiled rate loop's, repacked
         self._dgyro_dt = -1.0
         self._veld_dt = -1.0
         self._veld_alpha = 1.0
@@ -444,7 +448,41 @@ class Cascade:
         self._dgyro_alpha = _lp_alpha(self.gains.dgyro_cutoff_hz, dt_s)
         return self._dgyro_alpha
 
-    def update_rates(
+    def use_rate_kernel(self, rate_mix6) -> bool:  # noqa: ANN001 - sim_bridge._hotloop's
+        """Route `update_rates` through the compiled twin of `update_rates_python` (the
+        simulator passes `sim_bridge.hotloop.kernels().rate_mix6`); True when taken (six
+        rotors, uniform thrust column), False leaves the Python path."""
+        m = self.mixer
+        if not m._fast6:
+            return False
+        self._rate_kernel = rate_mix6
+        self._mix6 = (m._uniform_c, *m._r6, *m._p6, *m._y6, m.max_thrust_n)
+        self.update_rates = self._update_rates_compiled  # this instance's per-step path
+        return True
+
+    def _update_rates_compiled(
+        self, dt_s: float, rates: Vec, rate_sp: Vec, thrust_norm: float, landed: bool
+    ) -> list[float]:
+        """`update_rates_python` with its arithmetic in C (`sim_bridge/_hotloop.c`,
+        `rate_mix6`); the desaturating mix stays here."""
+        if self._gains15 is None:  # packed once per set_params
+            g = self.gains
+            self._gains15 = (*g.rate_p, *g.rate_d, *g.rate_ff, *g.rate_i, *g.rate_int_lim)
+        prev = self._rate_prev
+        alpha = 0.0
+        if prev is not None and dt_s > 0.0:
+            alpha = self._dgyro_alpha if self._dgyro_dt == dt_s else self._set_dgyro_alpha(dt_s)
+        torque = self._torque_out
+        out = self._rate_kernel(dt_s, rates, rate_sp, thrust_norm, landed, prev, alpha,
+                                self._ang_acc, self.rate_int, self._sat_pos, self._sat_neg,
+                                self._gains15, _I_FACTOR_INV, self._mix6, torque)
+        self._rate_prev = rates
+        if out is not None:
+            self.allocated_thrust_norm = thrust_norm
+            return out
+        return self._saturated_mix(torque[0], torque[1], torque[2], thrust_norm)
+
+    def update_rates_python(
         self, dt_s: float, rates: Vec, rate_sp: Vec, thrust_norm: float, landed: bool
     ) -> list[float]:
         """Rate loop + mixer: rotor thrusts [N] for a rate setpoint and collective [0, 1].
@@ -453,7 +491,8 @@ class Cascade:
         written out here with the same operations in the same order; when no rotor saturates
         every axis got what it asked for and no saturation is flagged, otherwise the full
         desaturation (`_saturated_mix`). Bit-identical to `update_rates_reference`
-        (tests/test_sim_perf_equivalence.py)."""
+        (tests/test_sim_perf_equivalence.py) and to its compiled twin
+        (tests/test_sim_hotloop_compiled.py)."""
         mixer = self.mixer
         if not mixer._fast6:
             tr, tp, ty = self.rate_torque(dt_s, rates, rate_sp, landed)
@@ -538,6 +577,9 @@ class Cascade:
                 m = mixer.max_thrust_n
                 return [a0 * m, a1 * m, a2 * m, a3 * m, a4 * m, a5 * m]
         return self._saturated_mix(tr, tp, ty, thrust_norm)
+
+    # the class's per-step rate loop; `use_rate_kernel` rebinds it on an instance
+    update_rates = update_rates_python
 
     def update_rates_reference(
         self, dt_s: float, rates: Vec, rate_sp: Vec, thrust_norm: float, landed: bool
