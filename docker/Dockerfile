@@ -11,7 +11,9 @@ ENV PYTHONDONTWRITEBYTECODE=1 \
     PIP_DISABLE_PIP_VERSION_CHECK=1 \
     PIP_NO_CACHE_DIR=1
 
-# make runs the install; libstdc++6 for the mavsdk and jsbsim native wheels.
+# make runs the install; libstdc++6 for the mavsdk and jsbsim native wheels. No C compiler:
+# setup.py's optional kernels (sim_bridge/_hotloop.c) are skipped and an embedded simulator
+# (`gcs serve --sim`) runs their pure-Python reference, the same bits a little slower.
 RUN apt-get update \
     && apt-get install -y --no-install-recommends make libstdc++6 \
     && rm -rf /var/lib/apt/lists/*

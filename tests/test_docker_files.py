@@ -113,6 +113,20 @@ def test_gcs_image_context_keeps_what_make_setup_needs():
     assert 'readme = "README.md"' in py
 
 
+def test_gcs_image_context_keeps_the_install_targets_prerequisites():
+    """`make setup` in the image needs every file its target depends on (setup.py and the
+    kernels' C source were once missing from the context: make stops at a missing one)."""
+    ignore = (DOCKER / "Dockerfile.dockerignore").read_text().splitlines()
+    kept = {ln[1:] for ln in ignore if ln.startswith("!")}
+    m = re.search(r"^\$\(VENV\)/\.installed: ([^|]*)\|", (REPO / "Makefile").read_text(), re.M)
+    assert m, "the install target's prerequisites"
+    deps = m.group(1).split()
+    assert "pyproject.toml" in deps and "setup.py" in deps
+    for dep in deps:
+        assert dep.split("/")[0] in kept, f"{dep}: make setup needs it, the image excludes it"
+        assert (REPO / dep).exists(), f"{dep} missing from the repository"
+
+
 def test_dockerfile_installs_with_the_makefile_commands():
     instrs = dockerfile_instructions(DOCKER / "Dockerfile")
     runs = [a for i, a in instrs if i == "RUN"]
