@@ -8,7 +8,9 @@ same floating-point operations in the same order as `HexaMixer.mix_axes` and
 closed-loop flight (takeoff, velocity, a saturating rate and thrust + moment burst, a position
 setpoint, in turbulence with estimate noise) is pinned to the numbers the code before the
 speed-up produced, re-measured only where the control itself changed (issue 14's hover-thrust
-estimator); the tolerance 1e-9 is float noise between machines (libm, not the code).
+estimator). The pins hold to the last bits on the machine that measured them; on another CPU
+the same commit differs by float noise (libraries pick CPU-specific code paths), amplified by
+6 s of turbulent flight: PINNED_TOL says how much.
 """
 
 from __future__ import annotations
@@ -119,7 +121,13 @@ PINNED = {
     "vel_int": [-0.2143694512523046, 0.7243922085764245, 0.12306831042476855],
     "hover_thrust_estimate": 0.21382519270456127,
 }
-PINNED_TOL = 1e-9
+PINNED_TOL = 1e-6
+"""[m, m/s, N, ...] Float noise between machines, measured: the landed bd955f2 and later commits
+on an AMD EPYC (FMA, AVX2, no AVX-512) differ from the pins by up to 2.8e-8 m in position and
+3.1e-8 m/s in velocity (the 1e-9 used until then held only on the machine that pinned them);
+a one-ulp change of one setpoint moves the position by 1e-10 to 7e-10 m on one machine.
+1e-6 m is issue 17's own "unchanged" criterion for flight results. Exact equality of the fast
+paths with the reference code, on one machine, is what the other tests here assert."""
 
 
 def _pinned_flight() -> SimCore:
