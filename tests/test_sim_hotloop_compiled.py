@@ -17,20 +17,12 @@ import pytest
 
 from airframe.params import load_vehicle_params
 from airframe.spec import load_vehicle_spec
-from contract.setpoints import (
-    PositionSetpoint,
-    RateSetpoint,
-    ThrustMomentSetpoint,
-    VelocitySetpoint,
-)
 from sim_bridge import hotloop
 from sim_bridge.control.cascade import Cascade
-from sim_bridge.control.flight_tasks import Takeoff
 from sim_bridge.control.mixer import HexaMixer
 from sim_bridge.core import SimCore
 from sim_bridge.jsbsim_model import JSBSimHexa
-from sim_bridge.world import DrydenTurbulence, EstimationModel, World
-from tests.test_sim_perf_equivalence import assert_same_motor_steps
+from tests.test_sim_perf_equivalence import assert_same_motor_steps, mixed_setpoint_flight
 
 VEHICLES = ("custom_hexa", "typhoon_h480")
 needs_built = pytest.mark.skipif(not hotloop.built(),
@@ -107,28 +99,9 @@ def test_compiled_motor_model_step_is_the_python_step_bit_for_bit(vehicle):
     assert_same_motor_steps(spec, fast, fast.step, ref, ref.step)
 
 
-def _flight(compiled: bool) -> SimCore:
-    world = World(wind=(DrydenTurbulence((1.0, 1.0, 0.5), (20.0, 20.0, 10.0)),),
-                  estimation=EstimationModel(pos_noise_m=0.02, vel_noise_m_s=0.01))
-    core = SimCore("custom_hexa", world=world, seed=7, compiled=compiled)
-    core.arm()
-    core.set_task(Takeoff(alt_m=1.5))
-    core.step(1600)
-    core.set_task(None)
-    core.set_setpoint(VelocitySetpoint((2.0, -1.0, -0.5), yaw_rate_rad_s=0.4))
-    core.step(800)
-    core.set_setpoint(RateSetpoint((-6.0, 5.0, -4.0), 0.25))  # saturates the mixer
-    core.step(12)
-    core.set_setpoint(ThrustMomentSetpoint(30.0, (-2.0, 1.5, 1.0)))
-    core.step(8)
-    core.set_setpoint(PositionSetpoint((1.0, 0.5, -2.0)))
-    core.step(2000)
-    return core
-
-
 @needs_built
 def test_a_closed_loop_flight_is_the_same_bits_compiled_or_not():
-    fast, ref = _flight(True), _flight(False)
+    fast, ref = [mixed_setpoint_flight(800, 2000, compiled=c) for c in (True, False)]
     assert fast._fdm.compiled and not ref._fdm.compiled
     for attr in ("pos_ned_m", "vel_ned_m_s", "q_wxyz", "omega_frd_rad_s"):
         assert getattr(fast.truth, attr).tolist() == getattr(ref.truth, attr).tolist(), attr

@@ -104,7 +104,7 @@ def test_unit_quaternion_from_euler_is_the_two_step_conversion():
         assert unit_quat_from_euler(*e) == quat_normalize(quat_from_euler(*e))
 
 
-# Measured on the code before the issue-17 speed-up (commit aea4463), `_pinned_flight()`, and
+# Measured on the code before the issue-17 speed-up (commit aea4463), `mixed_setpoint_flight()`, and
 # re-measured when the control changed (not the speed-up): issue 14's PX4 hover-thrust
 # estimator (Kalman filter, taken when valid, PX4's integrator shift) replaced the low-pass one.
 PINNED = {
@@ -130,27 +130,32 @@ a one-ulp change of one setpoint moves the position by 1e-10 to 7e-10 m on one m
 paths with the reference code, on one machine, is what the other tests here assert."""
 
 
-def _pinned_flight() -> SimCore:
+def mixed_setpoint_flight(cruise_steps: int = 400, hold_steps: int = 400,
+                          compiled: bool | None = None) -> SimCore:
+    """custom_hexa at 400 Hz in turbulence with estimate noise (seed 7): takeoff to 1.5 m
+    (1600 steps), velocity (2, -1, -0.5) m/s NED with 0.4 rad/s yaw (cruise_steps), a rate
+    burst that saturates the mixer (12), thrust + moment (8), a position hold (hold_steps).
+    The defaults are the pinned flight (6.05 s)."""
     world = World(wind=(DrydenTurbulence((1.0, 1.0, 0.5), (20.0, 20.0, 10.0)),),
                   estimation=EstimationModel(pos_noise_m=0.02, vel_noise_m_s=0.01))
-    core = SimCore("custom_hexa", world=world, seed=7)
+    core = SimCore("custom_hexa", world=world, seed=7, compiled=compiled)
     core.arm()
     core.set_task(Takeoff(alt_m=1.5))
     core.step(1600)
     core.set_task(None)
     core.set_setpoint(VelocitySetpoint((2.0, -1.0, -0.5), yaw_rate_rad_s=0.4))
-    core.step(400)
+    core.step(cruise_steps)
     core.set_setpoint(RateSetpoint((-6.0, 5.0, -4.0), 0.25))  # saturates the mixer
     core.step(12)
     core.set_setpoint(ThrustMomentSetpoint(30.0, (-2.0, 1.5, 1.0)))
     core.step(8)
     core.set_setpoint(PositionSetpoint((1.0, 0.5, -2.0)))
-    core.step(400)
+    core.step(hold_steps)
     return core
 
 
 def test_short_closed_loop_flight_matches_the_numbers_before_the_speed_up():
-    core = _pinned_flight()
+    core = mixed_setpoint_flight()
     truth = core.truth
     got = {
         "t_s": core.t_s,
