@@ -16,7 +16,8 @@ from test_sim_flight import airborne, sample
 
 from airframe.spec import GRAVITY_M_S2, VehicleSpec, load_vehicle_spec
 from contract.frames import tilt_of
-from sim_bridge.jsbsim_model import AXIAL_ZERO_THRUST_M_S, FT_TO_M, N_TO_LBF, JSBSimHexa
+from sim_bridge.jsbsim_aircraft import FT_TO_M, N_TO_LBF
+from sim_bridge.jsbsim_model import AXIAL_ZERO_THRUST_M_S, JSBSimHexa
 from sim_bridge.world import StepWind, World
 
 VEHICLES = ["custom_hexa", "typhoon_h480"]

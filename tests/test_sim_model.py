@@ -12,15 +12,14 @@ import pytest
 
 from airframe.params import load_vehicle_params
 from airframe.spec import DATA_DIR, GRAVITY_M_S2, load_vehicle_spec
-from sim_bridge.jsbsim_model import (
-    AXIAL_ZERO_THRUST_M_S,
+from sim_bridge.jsbsim_aircraft import (
     FT_TO_M,
-    JSBSimHexa,
     ModelMismatchError,
     check_model_file,
     model_path,
     render_aircraft_xml,
 )
+from sim_bridge.jsbsim_model import AXIAL_ZERO_THRUST_M_S, JSBSimHexa
 
 VEHICLES = ("custom_hexa", "typhoon_h480")
 

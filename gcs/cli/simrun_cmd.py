@@ -182,7 +182,7 @@ def cmd_sim_run(args: argparse.Namespace) -> int:
     from airframe.spec import VehicleSpecError
     from gcs.offboard.controllers.gains import GainsError, gains_for_vehicle
     from gcs.offboard.inprocess import InProcessFlightError, fly_mission  # loads the simulator
-    from sim_bridge.jsbsim_model import ModelMismatchError
+    from sim_bridge.jsbsim_aircraft import ModelMismatchError
     from sim_bridge.world import World, WorldError, load_world
 
     geometric = args.controller in GEOMETRIC_CONTROLLERS
