@@ -50,7 +50,7 @@ from gcs.offboard.inprocess import (
 )
 from gcs.offboard.runner import limits_from_mission
 from gcs.offboard.sim_vehicle import scan_of_frame
-from sim_bridge.control.cascade import param_value
+from sim_bridge.control.cascade_gains import param_value
 from sim_bridge.core import SimCore
 from sim_bridge.sensors.suite import SensorSuite
 

@@ -47,7 +47,8 @@ from contract.setpoints import (
 from contract.state import VehicleState
 from sim_bridge import hotloop
 from sim_bridge.battery import Battery
-from sim_bridge.control.cascade import Cascade, param_value
+from sim_bridge.control.cascade import Cascade
+from sim_bridge.control.cascade_gains import param_value
 from sim_bridge.control.flight_tasks import FlightTask, TaskContext
 from sim_bridge.control.mixer import HexaMixer
 from sim_bridge.jsbsim_model import JSBSimHexa, step_calls, unit_quat_from_euler

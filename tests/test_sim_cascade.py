@@ -22,7 +22,8 @@ from contract.frames import (
     quat_to_euler,
     yaw_of,
 )
-from sim_bridge.control.cascade import Cascade, CascadeGains, limit_xy_priority, param_value
+from sim_bridge.control.cascade import Cascade, limit_xy_priority
+from sim_bridge.control.cascade_gains import CascadeGains, param_value
 from sim_bridge.control.mixer import HexaMixer
 
 

@@ -20,7 +20,7 @@ from contract.modes import FlightMode
 from contract.setpoints import PositionSetpoint, Setpoint, VelocitySetpoint
 from sim_bridge.autopilot.outcomes import ACCEPTED, CommandOutcome, Severity
 from sim_bridge.control import flight_tasks
-from sim_bridge.control.cascade import param_value
+from sim_bridge.control.cascade_gains import param_value
 
 # PX4 defaults for parameters our vehicle files do not carry
 MPC_VEL_MANUAL = 10.0  # m/s

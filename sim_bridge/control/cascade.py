@@ -3,7 +3,7 @@
 The loops are PX4's PositionControl, AttitudeControl and RateControl libraries (re-derived
 from their behaviour, not copied; PX4's own unit tests run against them in
 tests/px4_conformance); every gain and limit is a PX4 parameter read from a ParamSet
-(`CascadeGains.from_params`):
+(`cascade_gains.CascadeGains.from_params`):
 
 - `update_position` runs `position_control.PositionControl` on per-axis setpoints (None/NaN
   = not controlled on that axis): position P (MPC_XY_P, MPC_Z_P) -> velocity setpoint with
@@ -33,14 +33,13 @@ simulator imports.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
-from airframe.param_meta import PARAM_META
 from airframe.params import ParamSet
 from contract.frames import Quat, Vec, attitude_from_body_z
 from sim_bridge.control.attitude_control import attitude_p_rates
+from sim_bridge.control.cascade_gains import CascadeGains, param_value
 from sim_bridge.control.control_math import constrain_xy
-from sim_bridge.control.hover_thrust_estimator import HTE_DEFAULTS, HoverThrustEstimator
+from sim_bridge.control.hover_thrust_estimator import HoverThrustEstimator
 from sim_bridge.control.mixer import HexaMixer
 from sim_bridge.control.position_control import (
     PositionControl,
@@ -53,97 +52,6 @@ GRAVITY_M_S2 = 9.80665
 _I_FACTOR_RATE_RAD_S = math.radians(400.0)  # PX4: integrator gain fades out for large errors
 _I_FACTOR_INV = 1.0 / _I_FACTOR_RATE_RAD_S
 _SAT_EPS = 1e-9  # unallocated torque below this is rounding, not saturation
-
-
-# PX4 parameters the cascade reads that param_meta does not list: PX4's firmware defaults
-_EXTRA_DEFAULTS = {
-    "MC_AIRMODE": 0.0,
-    "MC_ROLLRATE_FF": 0.0,
-    "MC_PITCHRATE_FF": 0.0,
-    "MC_YAWRATE_FF": 0.0,
-    **HTE_DEFAULTS,
-}
-
-
-def param_value(params: ParamSet, name: str) -> float:
-    """Value of a PX4 parameter: from `params`, else PX4's firmware default (param_meta)."""
-    if name in params:
-        return float(params.get(name))
-    meta = PARAM_META.get(name)
-    if meta is None and name in _EXTRA_DEFAULTS:
-        return _EXTRA_DEFAULTS[name]
-    if meta is None:
-        raise KeyError(f"parameter {name!r} is neither in the parameter set nor in param_meta")
-    return float(meta.default)
-
-
-@dataclass(frozen=True, slots=True)
-class CascadeGains:
-    """Gains and limits of the cascade in SI units / radians (built from PX4 parameters)."""
-
-    pos_p: Vec
-    vel_p: Vec
-    vel_i: Vec
-    vel_d: Vec
-    vel_max_xy: float
-    vel_max_up: float
-    vel_max_down: float
-    veld_lp_hz: float
-    tilt_max_rad: float
-    thr_min: float
-    thr_max: float
-    thr_xy_margin: float
-    use_hover_estimate: bool
-    thr_hover_param: float
-    att_p: Vec
-    yaw_weight: float
-    rate_max: Vec
-    rate_p: Vec
-    rate_i: Vec
-    rate_d: Vec
-    rate_int_lim: Vec
-    dgyro_cutoff_hz: float
-    rate_ff: Vec = (0.0, 0.0, 0.0)
-    airmode: int = 0
-
-    @classmethod
-    def from_params(cls, params: ParamSet) -> CascadeGains:
-        """Read every gain and limit from PX4 parameter names (degrees converted to radians)."""
-
-        def p(name: str) -> float:
-            return param_value(params, name)
-
-        k = (p("MC_ROLLRATE_K"), p("MC_PITCHRATE_K"), p("MC_YAWRATE_K"))
-        return cls(
-            pos_p=(p("MPC_XY_P"), p("MPC_XY_P"), p("MPC_Z_P")),
-            vel_p=(p("MPC_XY_VEL_P_ACC"), p("MPC_XY_VEL_P_ACC"), p("MPC_Z_VEL_P_ACC")),
-            vel_i=(p("MPC_XY_VEL_I_ACC"), p("MPC_XY_VEL_I_ACC"), p("MPC_Z_VEL_I_ACC")),
-            vel_d=(p("MPC_XY_VEL_D_ACC"), p("MPC_XY_VEL_D_ACC"), p("MPC_Z_VEL_D_ACC")),
-            vel_max_xy=p("MPC_XY_VEL_MAX"),
-            vel_max_up=p("MPC_Z_VEL_MAX_UP"),
-            vel_max_down=p("MPC_Z_VEL_MAX_DN"),
-            veld_lp_hz=p("MPC_VELD_LP"),
-            tilt_max_rad=math.radians(p("MPC_TILTMAX_AIR")),
-            thr_min=p("MPC_THR_MIN"),
-            thr_max=p("MPC_THR_MAX"),
-            thr_xy_margin=p("MPC_THR_XY_MARG"),
-            use_hover_estimate=p("MPC_USE_HTE") >= 0.5,
-            thr_hover_param=p("MPC_THR_HOVER"),
-            att_p=(p("MC_ROLL_P"), p("MC_PITCH_P"), p("MC_YAW_P")),
-            yaw_weight=min(max(p("MC_YAW_WEIGHT"), 0.0), 1.0),
-            rate_max=(math.radians(p("MC_ROLLRATE_MAX")), math.radians(p("MC_PITCHRATE_MAX")),
-                      math.radians(p("MC_YAWRATE_MAX"))),
-            rate_p=(k[0] * p("MC_ROLLRATE_P"), k[1] * p("MC_PITCHRATE_P"),
-                    k[2] * p("MC_YAWRATE_P")),
-            rate_i=(k[0] * p("MC_ROLLRATE_I"), k[1] * p("MC_PITCHRATE_I"),
-                    k[2] * p("MC_YAWRATE_I")),
-            rate_d=(k[0] * p("MC_ROLLRATE_D"), k[1] * p("MC_PITCHRATE_D"),
-                    k[2] * p("MC_YAWRATE_D")),
-            rate_int_lim=(p("MC_RR_INT_LIM"), p("MC_PR_INT_LIM"), p("MC_YR_INT_LIM")),
-            dgyro_cutoff_hz=p("IMU_DGYRO_CUTOFF"),
-            rate_ff=(p("MC_ROLLRATE_FF"), p("MC_PITCHRATE_FF"), p("MC_YAWRATE_FF")),
-            airmode=int(p("MC_AIRMODE")),
-        )
 
 
 def _lp_alpha(cutoff_hz: float, dt_s: float) -> float:

@@ -20,7 +20,7 @@ from typing import Protocol
 
 from airframe.params import ParamSet
 from contract.setpoints import PositionSetpoint, Setpoint, Vec3
-from sim_bridge.control.cascade import param_value
+from sim_bridge.control.cascade_gains import param_value
 
 
 @dataclass(frozen=True, slots=True)

@@ -8,7 +8,7 @@ import math
 import pytest
 
 from airframe.params import ParamError, ParamSet, load_vehicle_params
-from sim_bridge.control.cascade import CascadeGains
+from sim_bridge.control.cascade_gains import CascadeGains
 
 
 def test_unvalidated_paramset_accepts_px4_test_values():
