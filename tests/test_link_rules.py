@@ -229,18 +229,59 @@ def test_a_tiny_interval_is_clamped_to_px4s_main_loop_rate(bridge_and_gcs):
     assert n <= 2.0 * 667 * 1.1, f"{n} ATTITUDE in 2 s: above PX4's ~667 Hz"
 
 
-def test_200_list_requests_give_one_pass_not_200(bridge_and_gcs):
-    _bridge, peer = bridge_and_gcs
-    for _ in range(200):
-        peer.send(mavlink.MAVLink_param_request_list_message(1, 1))
-    values = 0
+def _param_indices(peer: MavPeer, quiet_s: float = 2.0, limit_s: float = 30.0) -> list[int]:
+    """param_index of every PARAM_VALUE received until ``quiet_s`` passes without one."""
+    indices: list[int] = []
     quiet_since = time.monotonic()
-    end = time.monotonic() + 30.0
-    while time.monotonic() < end and time.monotonic() - quiet_since < 2.0:
+    end = time.monotonic() + limit_s
+    while time.monotonic() < end and time.monotonic() - quiet_since < quiet_s:
         got = [m for m in peer.recv(0.2) if m.get_type() == "PARAM_VALUE"]
         if got:
-            values += len(got)
+            indices += [m.param_index for m in got]
             quiet_since = time.monotonic()
-    # each request restarts the pass (PX4 _send_all_index = 0): at most the values already
-    # sent when the last request arrived, plus one full pass
-    assert N_PARAMS <= values <= 2 * N_PARAMS, f"{values} PARAM_VALUE for {N_PARAMS} params"
+    return indices
+
+
+def _passes(indices: list[int]) -> list[list[int]]:
+    """The index sequence cut where it goes back to 0: one list per (re)started pass."""
+    passes: list[list[int]] = []
+    for i in indices:
+        if i == 0 or not passes:
+            passes.append([])
+        passes[-1].append(i)
+    return passes
+
+
+def test_200_list_requests_give_one_pass_not_200(bridge_and_gcs):
+    """The 200 requests travel in one datagram, so the bridge handles them all before it sends
+    a value: exactly one pass. (As 200 datagrams the count depends on how many polls they
+    straddle: a CI run saw 6 restarted prefixes of 25 and one pass, 290 values.)"""
+    _bridge, peer = bridge_and_gcs
+    frames = b""
+    for _ in range(200):
+        frames += mavlink.MAVLink_param_request_list_message(1, 1).pack(peer.mav)
+        peer.mav.seq = (peer.mav.seq + 1) % 256
+    peer.send_raw(frames)
+    indices = _param_indices(peer)
+    assert indices == list(range(N_PARAMS)), (
+        f"{len(indices)} PARAM_VALUE for {N_PARAMS} params, {len(_passes(indices))} passes")
+
+
+def test_a_list_request_during_a_pass_restarts_it_at_index_0(bridge_and_gcs):
+    """PX4 (mavlink_parameters.cpp): a PARAM_REQUEST_LIST while ``_send_all_index >= 0`` sets it
+    to 0, so the pass starts again; it is neither ignored nor queued behind the first. Whenever
+    the second request lands (mid-pass or after the first pass ended), the values form two
+    passes from index 0, each in order, and the last one is complete."""
+    _bridge, peer = bridge_and_gcs
+    peer.send(mavlink.MAVLink_param_request_list_message(1, 1))
+    started: list[int] = []
+    end = time.monotonic() + 5.0
+    while not started and time.monotonic() < end:
+        started = [m.param_index for m in peer.recv(0.2) if m.get_type() == "PARAM_VALUE"]
+    assert started[:1] == [0], "the first request started no pass"
+    peer.send(mavlink.MAVLink_param_request_list_message(1, 1))
+    passes = _passes(started + _param_indices(peer))
+    assert len(passes) == 2, [p[:3] + ["..."] + p[-2:] for p in passes]
+    for p in passes:
+        assert p == list(range(len(p))), "a pass skipped or repeated an index"
+    assert len(passes[1]) == N_PARAMS
