@@ -103,6 +103,9 @@ class _Watch:
         self.restored_mode = ""
         self.while_lost: dict[str, Any] = {}
         self.heartbeat_age: dict[str, float | None] = {}
+        # the age each watcher saw at its check before the one that declared the link lost
+        self.heartbeat_age_before: dict[str, float | None] = {}
+        self._last_age: dict[str, float | None] = {}
 
     def _mark(self, name: str) -> None:
         self.t.setdefault(name, time.monotonic())
@@ -122,6 +125,9 @@ class _Watch:
         if st.link == "lost" and "runner_lost" not in self.t:
             self._mark("runner_lost")
             self.heartbeat_age["runner"] = st.heartbeat_age_s
+            self.heartbeat_age_before["runner"] = self._last_age.get("runner")
+        elif "runner_lost" not in self.t:
+            self._last_age["runner"] = st.heartbeat_age_s
         if st.phase == RunnerPhase.LINK_RESTORED and "restored" not in self.t:
             self._mark("restored")
             self.restored_message = st.message
@@ -140,8 +146,11 @@ class _Watch:
             if "down" in self.t and "snapshot_lost" not in self.t and not snap.link_ok():
                 self._mark("snapshot_lost")
                 self.heartbeat_age["snapshot"] = snap.heartbeat_age_s()
+                self.heartbeat_age_before["snapshot"] = self._last_age.get("snapshot")
                 self.radio_status["lost"] = self.emu.counters()["radio_status"]["b"]["frames"]
                 await self._try_commands()
+            elif "snapshot_lost" not in self.t and snap.heartbeat_t_s is not None:
+                self._last_age["snapshot"] = snap.heartbeat_age_s()
             await asyncio.sleep(0.05)
 
     async def _try_commands(self) -> None:
@@ -200,6 +209,7 @@ async def _fly(path_ground: str, decision: str, outage_s: float, emu, tap) -> di
         "truth_cross_track_rms_m": summary.truth_cross_track_rms_m,
         "seconds_after_link_down": after,
         "heartbeat_age_when_declared_lost_s": watch.heartbeat_age,
+        "heartbeat_age_at_the_check_before_s": watch.heartbeat_age_before,
         "radio_status_frames_until_declared_lost": (
             watch.radio_status["lost"] - watch.radio_status["down"]
             if "lost" in watch.radio_status

@@ -137,6 +137,32 @@ class MavPeer:
         self.sock.sendto(msg.pack(self.mav), self.remote)
         self.mav.seq = (self.mav.seq + 1) % 256
 
+    def send_together(self, *msgs) -> None:
+        """Send several messages in one datagram: the bridge reads them in one poll, at one
+        time, so no scheduling gap can fall between them."""
+        assert self.remote is not None, "bridge not heard yet"
+        frames = b""
+        for msg in msgs:
+            frames += msg.pack(self.mav)
+            self.mav.seq = (self.mav.seq + 1) % 256
+        self.last_sent_t = time.monotonic()
+        self.sock.sendto(frames, self.remote)
+
+    def drain(self, limit_s: float = 2.0) -> int:
+        """Read and drop whatever is queued in the socket now; the number of datagrams."""
+        n, end = 0, time.monotonic() + limit_s
+        self.sock.setblocking(False)
+        try:
+            while time.monotonic() < end:
+                try:
+                    self.sock.recvfrom(65535)
+                except (BlockingIOError, InterruptedError):
+                    break
+                n += 1
+        finally:
+            self.sock.settimeout(0.05)
+        return n
+
     def send_raw(self, data: bytes) -> None:
         assert self.remote is not None
         self.sock.sendto(data, self.remote)

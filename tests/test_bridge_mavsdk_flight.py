@@ -161,20 +161,22 @@ async def test_offboard_velocity_one_setpoint_entry_distance_and_setpoint_loss_f
                 assert abs(moved[0] - 5.0) <= 0.5, f"moved {moved} m for 1 m/s x 5 s"
                 assert abs(moved[1]) < 0.3 and abs(moved[2]) < 0.3
                 await truth.close()
-                # 4. cut the link (MAVSDK would otherwise keep re-sending the last setpoint)
-                for _ in range(3):
-                    observer.heartbeat()
-                    observer.recv(0.05)
+                # 4. cut the link (MAVSDK would otherwise keep re-sending the last setpoint).
+                # The observer's socket went unread through the flight: empty it first, and
+                # watch before MAVSDK's teardown, or the STATUSTEXT waits behind (or is
+                # dropped from) a full receive buffer and is timed by when it was read
+                observer.heartbeat()
+                observer.drain()
                 await sdk.remove_connection(handle)
                 t_cut = time.monotonic()
-            fs = None
-            while time.monotonic() - t_cut < loss_t + 3.0:
-                observer.heartbeat()
-                for m in observer.recv(0.05):
-                    if m.get_type() == "STATUSTEXT" and "offboard setpoints lost" in m.text:
-                        fs = time.monotonic()
-                if fs is not None:
-                    break
+                fs = None
+                while time.monotonic() - t_cut < loss_t + 3.0:
+                    observer.heartbeat()
+                    for m in observer.recv(0.05):
+                        if m.get_type() == "STATUSTEXT" and "offboard setpoints lost" in m.text:
+                            fs = time.monotonic()
+                    if fs is not None:
+                        break
             assert fs is not None, "no offboard-loss failsafe"
             print(f"offboard loss failsafe {fs - t_cut:.3f} s after the cut (limit {loss_t} s)")
             assert fs - t_cut <= loss_t + 0.5, f"failsafe after {fs - t_cut:.2f} s"

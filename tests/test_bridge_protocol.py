@@ -79,10 +79,17 @@ def test_commands_acked_unknown_unsupported_wrong_target_ignored_modes(bridge_an
         mavlink.MAV_RESULT_DENIED)
     hb = peer.wait_for("HEARTBEAT", 2, lambda m: m.custom_mode == FlightMode.OFFBOARD.custom_mode)
     assert hb is not None
-    peer.send(mavlink.MAVLink_set_position_target_local_ned_message(
-        0, 1, 1, mavlink.MAV_FRAME_LOCAL_NED, 2503, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0))
-    ack = peer.command(mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 1)
-    assert ack.result == mavlink.MAV_RESULT_ACCEPTED
+    # the setpoint and ARM in one datagram: no stall of this process can age the setpoint
+    # past COM_OF_LOSS_T between them
+    peer.send_together(
+        mavlink.MAVLink_set_position_target_local_ned_message(
+            0, 1, 1, mavlink.MAV_FRAME_LOCAL_NED, 2503, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0),
+        mavlink.MAVLink_command_long_message(
+            1, 1, mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 0, 1, 0, 0, 0, 0, 0, 0))
+    ack = peer.wait_for("COMMAND_ACK", 3,
+                        lambda m: m.command == mavlink.MAV_CMD_COMPONENT_ARM_DISARM,
+                        since=peer.last_sent_t)
+    assert ack is not None and ack.result == mavlink.MAV_RESULT_ACCEPTED
     hb, t_end = None, time.monotonic() + 2.5
     while hb is None and time.monotonic() < t_end:  # keep the setpoint fresh meanwhile
         peer.send(mavlink.MAVLink_set_position_target_local_ned_message(
@@ -190,8 +197,8 @@ def test_mission_upload_survives_a_lost_request_then_downloads(bridge_and_gcs):
             1, 1, seq, mavlink.MAV_FRAME_GLOBAL_RELATIVE_ALT_INT, cmd, 0, 1,
             2.0 if cmd == mavlink.MAV_CMD_NAV_LOITER_TIME else 0.0, 0, 0, float("nan"),
             lat, lon, alt, 0))
-        if seq + 1 < len(items):
-            req = peer.wait_for("MISSION_REQUEST_INT", 2)
+        if seq + 1 < len(items):  # (a late retry of this seq is not the next request)
+            req = peer.wait_for("MISSION_REQUEST_INT", 2, lambda m, s=seq: m.seq == s + 1)
     ack = peer.wait_for("MISSION_ACK", 2)
     assert ack.type == mavlink.MAV_MISSION_ACCEPTED
     peer.send(mavlink.MAVLink_mission_request_list_message(1, 1, 0))

@@ -155,7 +155,11 @@ async def test_pause_holds_then_reverse_flies_back_over_mavsdk(tmp_path):
     t = col(rows, "t_s")
     pts = np.stack([col(rows, k) for k in ("truth_n_m", "truth_e_m", "truth_d_m")], axis=1)
     win = (t >= marks["pause"] + 2.0) & (t <= marks["pause"] + 7.0) & ~np.isnan(pts[:, 0])
-    assert win.sum() > 200
+    # the 5 s hold is covered by samples (the runner skips ticks that fall behind, so a
+    # count of rows would measure the machine's load, not the hold)
+    tw = t[win]
+    assert win.sum() >= 20 and tw[-1] - tw[0] >= 4.5 and np.max(np.diff(tw)) < 1.0, (
+        win.sum(), tw[-1] - tw[0], np.max(np.diff(tw)))
     held = pts[win]
     assert np.max(np.linalg.norm(held - held[0], axis=1)) < 0.2
     back = (t > marks["reverse"] + 3.0) & ~np.isnan(pts[:, 0])

@@ -192,7 +192,8 @@ def test_interval_minus_one_cannot_stop_heartbeat_and_stops_one_message(bridge_a
     while time.monotonic() < end:
         for m in peer.recv(0.1):
             seen[m.get_type()] = seen.get(m.get_type(), 0) + 1
-    assert seen.get("HEARTBEAT", 0) >= 3, seen  # 1 Hz
+    # 1 Hz: 3 or 4 in 3.5 s; interval -1 used to stop it (0). 2 allows a 1.5 s stall.
+    assert seen.get("HEARTBEAT", 0) >= 2, seen
     assert seen.get("ATTITUDE", 0) == 0, seen
     assert seen.get("GLOBAL_POSITION_INT", 0) >= 10, seen  # 5 Hz: only ATTITUDE stopped
 
@@ -225,6 +226,9 @@ def test_a_tiny_interval_is_clamped_to_px4s_main_loop_rate(bridge_and_gcs):
                        since=peer.last_sent_t)
     # PX4 SITL's 4 MB/s UDP link: main loop 10 ms x 1000 / 4e6 -> MAVLINK_MIN_INTERVAL 1.5 ms
     assert iv.interval_us == 1500
+    # count from an empty socket: what queued while the reader waited is not in the 2 s (the
+    # sender never bursts to catch up, so 2 s of arrivals is at most 2 s of sending)
+    peer.drain()
     n = _count(peer, 2.0, "ATTITUDE")
     assert n <= 2.0 * 667 * 1.1, f"{n} ATTITUDE in 2 s: above PX4's ~667 Hz"
 
@@ -257,11 +261,7 @@ def test_200_list_requests_give_one_pass_not_200(bridge_and_gcs):
     a value: exactly one pass. (As 200 datagrams the count depends on how many polls they
     straddle: a CI run saw 6 restarted prefixes of 25 and one pass, 290 values.)"""
     _bridge, peer = bridge_and_gcs
-    frames = b""
-    for _ in range(200):
-        frames += mavlink.MAVLink_param_request_list_message(1, 1).pack(peer.mav)
-        peer.mav.seq = (peer.mav.seq + 1) % 256
-    peer.send_raw(frames)
+    peer.send_together(*[mavlink.MAVLink_param_request_list_message(1, 1)] * 200)
     indices = _param_indices(peer)
     assert indices == list(range(N_PARAMS)), (
         f"{len(indices)} PARAM_VALUE for {N_PARAMS} params, {len(_passes(indices))} passes")

@@ -68,8 +68,11 @@ def _check_the_outage(r: dict) -> None:
     # ground radio kept injecting RADIO_STATUS (sysid 51) that did not count
     for key in ("snapshot_lost", "runner_lost"):
         assert after[key] <= 4.0, (key, after)
+    # ... at its 3.5 s threshold: the check before the one that declared it saw a younger
+    # heartbeat (structure, not a wall-clock margin: a stalled check declares late, not wrongly)
+    before = r["heartbeat_age_at_the_check_before_s"]
     for who, age in r["heartbeat_age_when_declared_lost_s"].items():
-        assert 3.5 <= age < 3.5 + 0.2, (who, age)
+        assert before[who] is not None and before[who] < 3.5 <= age, (who, before[who], age)
     assert r["radio_status_frames_until_declared_lost"] >= 2
     # the vehicle's failsafe engaged as configured: it reports the COM_OBL_RC_ACT mode and
     # held where the link went (flying on at 0.5 m/s for 5 s would be 2.5 m further)
