@@ -1,4 +1,4 @@
-/* The simulator's two per-physics-step kernels, compiled (issue 17).
+/* The simulator's per-step kernels, compiled (issue 17).
  *
  * Python module sim_bridge._hotloop, loaded by sim_bridge/hotloop.py when `make` could build it.
  * Each function does exactly the floating-point operations of its pure-Python twin, in the same
@@ -10,9 +10,15 @@
  *   motor6     <->  JSBSimHexa._step6             (sim_bridge/jsbsim_model.py):
  *                   the first-order rotor model, the thrusts and yaw moment handed to JSBSim,
  *                   and one FGFDMExec.run().
+ *   unit_quat  <->  unit_quat_from_euler          (sim_bridge/jsbsim_model.py):
+ *                   ZYX Euler angles -> unit quaternion, for the attitude loop (200 Hz).
+ *   attitude_p <->  Cascade.update_attitude_python (sim_bridge/control/cascade.py) with
+ *                   attitude_p_rates              (sim_bridge/control/attitude_control.py):
+ *                   PX4's quaternion attitude P law, yaw feed-forward, rate limits (200 Hz).
  *
  * Built with -ffp-contract=off: no fused multiply-add, so every product is rounded as Python
- * rounds it. Units are those of the Python twins (rad/s, N, N m, lbf, lbf ft).
+ * rounds it; cos, sin, acos, asin and sqrt are the C library's, which Python's math module
+ * calls too. Units are those of the Python twins (rad, rad/s, N, N m, lbf, lbf ft).
  */
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
@@ -283,9 +289,146 @@ static PyObject *motor6(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
     Py_RETURN_NONE;
 }
 
+/* A Python float from the number obj, or -1 with an exception set. */
+static int as_double(PyObject *obj, double *out)
+{
+    *out = PyFloat_AsDouble(obj);
+    return (*out == -1.0 && PyErr_Occurred()) ? -1 : 0;
+}
+
+/* Python's math.cos and math.sin refuse an infinite argument ("math domain error"). */
+static int finite_angle(double a)
+{
+    if (isinf(a)) {
+        PyErr_SetString(PyExc_ValueError, "math domain error");
+        return -1;
+    }
+    return 0;
+}
+
+static PyObject *tuple_of(const double *v, Py_ssize_t n)
+{
+    PyObject *out = PyTuple_New(n);
+    if (out == NULL)
+        return NULL;
+    for (Py_ssize_t i = 0; i < n; i++) {
+        PyObject *f = PyFloat_FromDouble(v[i]);
+        if (f == NULL) {
+            Py_DECREF(out);
+            return NULL;
+        }
+        PyTuple_SET_ITEM(out, i, f);
+    }
+    return out;
+}
+
+PyDoc_STRVAR(unit_quat_doc,
+"unit_quat(roll, pitch, yaw) -> (w, x, y, z)\n\n"
+"Unit quaternion, body FRD -> NED, of ZYX Euler angles [rad] (identity when the norm is\n"
+"below 1e-12); ValueError for an infinite angle, as Python's math.cos.");
+
+static PyObject *unit_quat(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+{
+    (void)self;
+    if (nargs != 3) {
+        PyErr_Format(PyExc_TypeError, "unit_quat: 3 arguments expected, got %zd", nargs);
+        return NULL;
+    }
+    double roll, pitch, yaw;
+    if (as_double(args[0], &roll) < 0 || as_double(args[1], &pitch) < 0
+        || as_double(args[2], &yaw) < 0)
+        return NULL;
+    double hr = 0.5 * roll, hp = 0.5 * pitch, hy = 0.5 * yaw;
+    if (finite_angle(hr) < 0 || finite_angle(hp) < 0 || finite_angle(hy) < 0)
+        return NULL;
+    double cr = cos(hr), sr = sin(hr), cp = cos(hp), sp = sin(hp), cy = cos(hy), sy = sin(hy);
+    double q[4];
+    q[0] = cr * cp * cy + sr * sp * sy;
+    q[1] = sr * cp * cy - cr * sp * sy;
+    q[2] = cr * sp * cy + sr * cp * sy;
+    q[3] = cr * cp * sy - sr * sp * cy;
+    double n = sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]);
+    if (n < 1e-12) {
+        const double identity[4] = {1.0, 0.0, 0.0, 0.0};
+        return tuple_of(identity, 4);
+    }
+    for (int i = 0; i < 4; i++)
+        q[i] = q[i] / n;
+    return tuple_of(q, 4);
+}
+
+PyDoc_STRVAR(attitude_p_doc,
+"attitude_p(q, q_sp, yaw_rate_ff, att_p, yaw_weight, rate_max) -> (p, q, r)\n\n"
+"PX4's quaternion attitude P law: body rate setpoint [rad/s] turning q onto q_sp (w, x, y, z;\n"
+"body FRD -> NED) with roll/pitch priority (att_p: 3 gains [1/s]; yaw_weight in [0, 1]), plus\n"
+"the yaw-rate feed-forward [rad/s] about the world z axis, limited to rate_max (3, rad/s).");
+
+static PyObject *attitude_p(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
+{
+    (void)self;
+    if (nargs != 6) {
+        PyErr_Format(PyExc_TypeError, "attitude_p: 6 arguments expected, got %zd", nargs);
+        return NULL;
+    }
+    double q[4], d[4], kp[3], lim[3], ff, yw;
+    if (read_doubles(args[0], q, 4, "q") < 0 || read_doubles(args[1], d, 4, "q_sp") < 0
+        || as_double(args[2], &ff) < 0 || read_doubles(args[3], kp, 3, "att_p") < 0
+        || as_double(args[4], &yw) < 0 || read_doubles(args[5], lim, 3, "rate_max") < 0)
+        return NULL;
+    const double w = q[0], x = q[1], y = q[2], z = q[3];
+    const double dw = d[0], dx = d[1], dy = d[2], dz = d[3];
+    /* the shortest rotation of the body z axis onto the target's (reduced attitude) */
+    double ezx = 2.0 * (x * z + w * y), ezy = 2.0 * (y * z - w * x);
+    double ezz = w * w - x * x - y * y + z * z;
+    double edx = 2.0 * (dx * dz + dw * dy), edy = 2.0 * (dy * dz - dw * dx);
+    double edz = dw * dw - dx * dx - dy * dy + dz * dz;
+    double cw = 1.0 + ezx * edx + ezy * edy + ezz * edz;
+    double cx = ezy * edz - ezz * edy, cy = ezz * edx - ezx * edz, cz = ezx * edy - ezy * edx;
+    double nrm = sqrt(cw * cw + cx * cx + cy * cy + cz * cz);
+    double rw, rx, ry, rz;
+    if (nrm < 1e-9 || fabs(cx / nrm) > 1.0 - 1e-5 || fabs(cy / nrm) > 1.0 - 1e-5) {
+        rw = dw; rx = dx; ry = dy; rz = dz;
+    } else {
+        cw = cw / nrm; cx = cx / nrm; cy = cy / nrm; cz = cz / nrm;
+        rw = cw * w - cx * x - cy * y - cz * z;
+        rx = cw * x + cx * w + cy * z - cz * y;
+        ry = cw * y - cx * z + cy * w + cz * x;
+        rz = cw * z + cx * y - cy * x + cz * w;
+    }
+    /* the remaining rotation about z, scaled by the yaw weight */
+    double mw = rw * dw + rx * dx + ry * dy + rz * dz;
+    double mz = rw * dz - rx * dy + ry * dx - rz * dw;
+    if (mw < 0.0) {
+        mw = -mw; mz = -mz;
+    }
+    mw = mw > 1.0 ? 1.0 : mw;
+    mz = mz < -1.0 ? -1.0 : (mz > 1.0 ? 1.0 : mz);
+    double pw = cos(yw * acos(mw)), pz = sin(yw * asin(mz));
+    double qw = rw * pw - rz * pz, qx = rx * pw + ry * pz;
+    double qy = ry * pw - rx * pz, qz = rz * pw + rw * pz;
+    /* the error quaternion q^-1 * q_target times the gains (yaw's divided by the weight) */
+    double ew = w * qw + x * qx + y * qy + z * qz;
+    double ex = w * qx - x * qw - y * qz + z * qy;
+    double ey = w * qy + x * qz - y * qw - z * qx;
+    double ez = w * qz - x * qy + y * qx - z * qw;
+    double sgn = ew >= 0.0 ? 2.0 : -2.0;
+    double kz = yw > 1e-4 ? kp[2] / yw : kp[2];
+    double r[3] = {sgn * ex * kp[0], sgn * ey * kp[1], sgn * ez * kz};
+    if (ff != 0.0) {
+        r[0] += 2.0 * (x * z - w * y) * ff;
+        r[1] += 2.0 * (y * z + w * x) * ff;
+        r[2] += (w * w - x * x - y * y + z * z) * ff;
+    }
+    for (int i = 0; i < 3; i++)
+        r[i] = clamp_sym(r[i], lim[i]);
+    return tuple_of(r, 3);
+}
+
 static PyMethodDef methods[] = {
     {"rate_mix6", (PyCFunction)(void (*)(void))rate_mix6, METH_FASTCALL, rate_mix6_doc},
     {"motor6", (PyCFunction)(void (*)(void))motor6, METH_FASTCALL, motor6_doc},
+    {"unit_quat", (PyCFunction)(void (*)(void))unit_quat, METH_FASTCALL, unit_quat_doc},
+    {"attitude_p", (PyCFunction)(void (*)(void))attitude_p, METH_FASTCALL, attitude_p_doc},
     {NULL, NULL, 0, NULL},
 };
 

@@ -105,9 +105,10 @@ class SimCore:
     ):
         """`plant`: builds the physics from (spec, physics_hz) instead of the vehicle's
         JSBSim model, e.g. PX4's SIH equations (`sim_bridge.sih_plant.sih_plant_factory`).
-        `compiled`: the per-step kernels of `sim_bridge.hotloop` for the rate loop, the mix
-        and the JSBSim motor model (None: when built, unless STREAMLINE_PURE_PYTHON is set;
-        False: all Python; True: required). The flight is the same bits either way."""
+        `compiled`: the per-step kernels of `sim_bridge.hotloop` for the rate loop, the mix,
+        the attitude law and its quaternion, and the JSBSim motor model (None: when built,
+        unless STREAMLINE_PURE_PYTHON is set; False: all Python; True: required). The flight
+        is the same bits either way."""
         self.vehicle = vehicle
         self.spec: VehicleSpec = load_vehicle_spec(vehicle)
         self.params: ParamSet = params if params is not None else load_vehicle_params(vehicle)
@@ -124,8 +125,12 @@ class SimCore:
         self.att_dt_s = self._att_div * self.dt_s
         self.mixer = HexaMixer.from_spec(self.spec)
         self.cascade = Cascade(self.mixer, self.params, self.spec.hover_thrust_norm)
+        # Euler angles -> quaternion for the attitude loop: unit_quat_from_euler or its twin
+        self._unit_quat = unit_quat_from_euler
         if kernels is not None:
             self.cascade.use_rate_kernel(kernels.rate_mix6)
+            self.cascade.use_attitude_kernel(kernels.attitude_p)
+            self._unit_quat = kernels.unit_quat
         self._wind = self.world.make_wind(self.seed)
         self._rng = random.Random(f"estimate:{self.seed}")
         self.battery = Battery(
@@ -184,7 +189,7 @@ class SimCore:
     def _attitude_q(self) -> tuple[float, float, float, float]:
         """Attitude quaternion now (computed once per physics step)."""
         if self._q_cache_k != self._k:
-            self._q_cache = unit_quat_from_euler(*self._fdm.euler_rad())
+            self._q_cache = self._unit_quat(*self._fdm.euler_rad())
             self._q_cache_k = self._k
         return self._q_cache
 
@@ -362,6 +367,7 @@ class SimCore:
         fdm_step, (get_p, get_q, get_r), (get_phi, get_theta, get_psi) = step_calls(self._fdm)
         casc = self.cascade
         update_rates = casc.update_rates
+        unit_quat = self._unit_quat
         land = self._land  # its .landed changes only in _outer_tick
         dt = self.dt_s
         od = self._outer_div
@@ -373,7 +379,7 @@ class SimCore:
             if mode == _MODE_ATT:
                 if k % ad == 0:
                     if self._q_cache_k != k:  # (_attitude_q, inlined)
-                        self._q_cache = unit_quat_from_euler(get_phi(), get_theta(), get_psi())
+                        self._q_cache = unit_quat(get_phi(), get_theta(), get_psi())
                         self._q_cache_k = k
                     self._rate_sp = casc.update_attitude(self._q_cache, self._q_sp,
                                                          self._yaw_rate_ff)

@@ -266,7 +266,21 @@ class Cascade:
         return attitude_from_body_z(body_z, yaw_sp_rad), tn
 
     # -- attitude ---------------------------------------------------------------------------
-    def update_attitude(self, q: Quat, q_sp: Quat, yaw_rate_ff_rad_s: float = 0.0) -> Vec:
+    def use_attitude_kernel(self, attitude_p) -> None:  # noqa: ANN001 - sim_bridge._hotloop's
+        """Route `update_attitude` through the compiled twin of `update_attitude_python` (the
+        simulator passes `sim_bridge.hotloop.kernels().attitude_p`)."""
+        self._attitude_kernel = attitude_p
+        self.update_attitude = self._update_attitude_compiled  # this instance's path
+
+    def _update_attitude_compiled(self, q: Quat, q_sp: Quat,
+                                  yaw_rate_ff_rad_s: float = 0.0) -> Vec:
+        """`update_attitude_python` with its arithmetic in C (`sim_bridge/_hotloop.c`)."""
+        g = self.gains
+        return self._attitude_kernel(q, q_sp, yaw_rate_ff_rad_s, g.att_p, g.yaw_weight,
+                                     g.rate_max)
+
+    def update_attitude_python(self, q: Quat, q_sp: Quat,
+                               yaw_rate_ff_rad_s: float = 0.0) -> Vec:
         """Quaternion attitude P with roll/pitch priority -> body rate setpoint [rad/s].
 
         PX4's law (`attitude_control.attitude_p_rates`): the reduced attitude turns the body z
@@ -290,6 +304,8 @@ class Cascade:
             -m1 if r1 < -m1 else (m1 if r1 > m1 else r1),
             -m2 if r2 < -m2 else (m2 if r2 > m2 else r2),
         )
+
+    update_attitude = update_attitude_python  # the reference; `use_attitude_kernel` swaps it
 
     # -- rates ------------------------------------------------------------------------------
     def rate_torque(self, dt_s: float, rates: Vec, rate_sp: Vec, landed: bool) -> Vec:
