@@ -83,9 +83,24 @@ class ReceivedTap:
     def __init__(self) -> None:
         self.received = {"a": bytearray(), "b": bytearray()}
         self.marks: dict[str, tuple[int, int, float]] = {}
+        # when each host was handed an autopilot (component 1) HEARTBEAT: tells a link that
+        # lost them from a host that did not read them in time
+        self.heartbeat_t: dict[str, list[float]] = {"a": [], "b": []}
+        self._parsers = {side: mavlink2.MAVLink(None) for side in ("a", "b")}
+        for parser in self._parsers.values():
+            parser.robust_parsing = True
 
     def __call__(self, side: str, data: bytes) -> None:
         self.received[side] += data
+        t = time.monotonic()
+        for msg in self._parsers[side].parse_buffer(bytes(data)) or []:
+            if msg.get_type() == "HEARTBEAT" and msg.get_srcComponent() == 1:
+                self.heartbeat_t[side].append(t)
+
+    def max_heartbeat_gap_s(self, side: str) -> float:
+        """Longest time [s] between two autopilot HEARTBEATs handed to host `side`."""
+        t = self.heartbeat_t[side]
+        return max((b - a for a, b in zip(t, t[1:], strict=False)), default=0.0)
 
     def mark(self, name: str) -> None:
         self.marks[name] = (len(self.received["a"]), len(self.received["b"]), time.monotonic())

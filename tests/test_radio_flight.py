@@ -33,8 +33,15 @@ def test_example_mission_over_a_lossy_radio_completes_on_the_path_within_the_bud
         r = radio_bench.mission_flight(
             emu, config, emu.tap, speed_m_s=0.5, rate_hz=10.0, share=SHARE
         )
-        gap_s = emu.counters()["max_loop_gap_s"]
-    starved = f" (the machine starved the radio emulator for up to {gap_s:.2f} s)"
+        counters = emu.counters()
+        hb_gap_s = emu.tap.max_heartbeat_gap_s("b")
+    # on failure, say where the heartbeats stopped: in the radio (the ground radio handed the
+    # ground none), before it (its overflow counters) or in the ground host (handed, not read)
+    starved = (
+        f" (the machine starved the radio emulator for up to {counters['max_loop_gap_s']:.2f} s;"
+        f" the ground radio's longest gap between autopilot HEARTBEATs {hb_gap_s:.2f} s;"
+        f" downlink {counters['a_to_b']}; ground port {counters['ports']['b']})"
+    )
     assert r["outcome"] == "completed", f"{r['outcome']}: {r['reason']}{starved}; {r['events']}"
     # every planned stream rate is requested and acknowledged over the lossy radio (the plan
     # less RADIO_STATUS, which the radio injects, and HEARTBEAT, whose 1 Hz PX4 refuses to
