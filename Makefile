@@ -10,11 +10,11 @@ $(PY):
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install -q --upgrade pip
 
-$(VENV)/.installed: pyproject.toml setup.py sim_bridge/_hotloop.c | $(PY)
+$(VENV)/.installed: pyproject.toml setup.py sim_bridge/_hotloop.c sim_bridge/_hotloop_outer.c sim_bridge/_hotloop.h | $(PY)
 	$(PY) -m pip install -q -e .
 	touch $@
 
-$(STAMP): pyproject.toml setup.py sim_bridge/_hotloop.c | $(PY)
+$(STAMP): pyproject.toml setup.py sim_bridge/_hotloop.c sim_bridge/_hotloop_outer.c sim_bridge/_hotloop.h | $(PY)
 	$(PY) -m pip install -q -e '.[dev]'
 	touch $@ $(VENV)/.installed
 

@@ -15,77 +15,16 @@
  *   attitude_p <->  Cascade.update_attitude_python (sim_bridge/control/cascade.py) with
  *                   attitude_p_rates              (sim_bridge/control/attitude_control.py):
  *                   PX4's quaternion attitude P law, yaw feed-forward, rate limits (200 Hz).
+ *   position_update (in _hotloop_outer.c) <-> Cascade.update_position_python: PX4's position
+ *                   and velocity control and the attitude of the thrust (100 Hz);
+ *   hover_thrust_fuse (in _hotloop_outer.c) <-> HoverThrustEstimator.update's in-air step,
+ *                   PX4's hover-thrust filter (100 Hz).
  *
  * Built with -ffp-contract=off: no fused multiply-add, so every product is rounded as Python
  * rounds it; cos, sin, acos, asin and sqrt are the C library's, which Python's math module
  * calls too. Units are those of the Python twins (rad, rad/s, N, N m, lbf, lbf ft).
  */
-#define PY_SSIZE_T_CLEAN
-#include <Python.h>
-#include <math.h>
-
-/* Reads exactly n numbers from a tuple or list into out. */
-static int read_doubles(PyObject *seq, double *out, Py_ssize_t n, const char *what)
-{
-    PyObject *fast = PySequence_Fast(seq, what);
-    if (fast == NULL)
-        return -1;
-    if (PySequence_Fast_GET_SIZE(fast) != n) {
-        PyErr_Format(PyExc_ValueError, "%s: %zd values expected, got %zd", what, n,
-                     PySequence_Fast_GET_SIZE(fast));
-        Py_DECREF(fast);
-        return -1;
-    }
-    PyObject **items = PySequence_Fast_ITEMS(fast);
-    for (Py_ssize_t i = 0; i < n; i++) {
-        out[i] = PyFloat_AsDouble(items[i]);
-        if (out[i] == -1.0 && PyErr_Occurred()) {
-            Py_DECREF(fast);
-            return -1;
-        }
-    }
-    Py_DECREF(fast);
-    return 0;
-}
-
-/* Truth values of exactly n items of a list (the saturation flags). */
-static int read_flags(PyObject *list, int *out, Py_ssize_t n, const char *what)
-{
-    if (!PyList_Check(list) || PyList_GET_SIZE(list) != n) {
-        PyErr_Format(PyExc_TypeError, "%s: a list of %zd expected", what, n);
-        return -1;
-    }
-    for (Py_ssize_t i = 0; i < n; i++) {
-        out[i] = PyObject_IsTrue(PyList_GET_ITEM(list, i));
-        if (out[i] < 0)
-            return -1;
-    }
-    return 0;
-}
-
-/* list[i] = v (a new float), for lists checked to hold at least i + 1 items. */
-static int store(PyObject *list, Py_ssize_t i, double v)
-{
-    PyObject *f = PyFloat_FromDouble(v);
-    if (f == NULL)
-        return -1;
-    PyList_SetItem(list, i, f); /* steals f, releases the old item */
-    return 0;
-}
-
-static int check_list(PyObject *obj, Py_ssize_t n, const char *what)
-{
-    if (!PyList_Check(obj) || PyList_GET_SIZE(obj) != n) {
-        PyErr_Format(PyExc_TypeError, "%s: a list of %zd expected", what, n);
-        return -1;
-    }
-    return 0;
-}
-
-static double clamp_sym(double v, double m)
-{
-    return v < -m ? -m : (v > m ? m : v);
-}
+#include "_hotloop.h"
 
 PyDoc_STRVAR(rate_mix6_doc,
 "rate_mix6(dt_s, rates, rate_sp, thrust_norm, landed, prev_rates, alpha, ang_acc, rate_int,\n"
@@ -289,39 +228,6 @@ static PyObject *motor6(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
     Py_RETURN_NONE;
 }
 
-/* A Python float from the number obj, or -1 with an exception set. */
-static int as_double(PyObject *obj, double *out)
-{
-    *out = PyFloat_AsDouble(obj);
-    return (*out == -1.0 && PyErr_Occurred()) ? -1 : 0;
-}
-
-/* Python's math.cos and math.sin refuse an infinite argument ("math domain error"). */
-static int finite_angle(double a)
-{
-    if (isinf(a)) {
-        PyErr_SetString(PyExc_ValueError, "math domain error");
-        return -1;
-    }
-    return 0;
-}
-
-static PyObject *tuple_of(const double *v, Py_ssize_t n)
-{
-    PyObject *out = PyTuple_New(n);
-    if (out == NULL)
-        return NULL;
-    for (Py_ssize_t i = 0; i < n; i++) {
-        PyObject *f = PyFloat_FromDouble(v[i]);
-        if (f == NULL) {
-            Py_DECREF(out);
-            return NULL;
-        }
-        PyTuple_SET_ITEM(out, i, f);
-    }
-    return out;
-}
-
 PyDoc_STRVAR(unit_quat_doc,
 "unit_quat(roll, pitch, yaw) -> (w, x, y, z)\n\n"
 "Unit quaternion, body FRD -> NED, of ZYX Euler angles [rad] (identity when the norm is\n"
@@ -429,6 +335,10 @@ static PyMethodDef methods[] = {
     {"motor6", (PyCFunction)(void (*)(void))motor6, METH_FASTCALL, motor6_doc},
     {"unit_quat", (PyCFunction)(void (*)(void))unit_quat, METH_FASTCALL, unit_quat_doc},
     {"attitude_p", (PyCFunction)(void (*)(void))attitude_p, METH_FASTCALL, attitude_p_doc},
+    {"position_update", (PyCFunction)(void (*)(void))position_update, METH_FASTCALL,
+     position_update_doc},
+    {"hover_thrust_fuse", (PyCFunction)(void (*)(void))hover_thrust_fuse, METH_FASTCALL,
+     hover_thrust_fuse_doc},
     {NULL, NULL, 0, NULL},
 };
 
@@ -440,5 +350,7 @@ static struct PyModuleDef module = {
 
 PyMODINIT_FUNC PyInit__hotloop(void)
 {
+    if (outer_init() < 0)
+        return NULL;
     return PyModule_Create(&module);
 }

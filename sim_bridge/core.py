@@ -105,10 +105,10 @@ class SimCore:
     ):
         """`plant`: builds the physics from (spec, physics_hz) instead of the vehicle's
         JSBSim model, e.g. PX4's SIH equations (`sim_bridge.sih_plant.sih_plant_factory`).
-        `compiled`: the per-step kernels of `sim_bridge.hotloop` for the rate loop, the mix,
-        the attitude law and its quaternion, and the JSBSim motor model (None: when built,
-        unless STREAMLINE_PURE_PYTHON is set; False: all Python; True: required). The flight
-        is the same bits either way."""
+        `compiled`: the kernels of `sim_bridge.hotloop` for the rate loop, the mix, the
+        attitude law and its quaternion, the position loop, the hover-thrust filter, and the
+        JSBSim motor model (None: when built, unless STREAMLINE_PURE_PYTHON is set; False: all
+        Python; True: required). The flight is the same bits either way."""
         self.vehicle = vehicle
         self.spec: VehicleSpec = load_vehicle_spec(vehicle)
         self.params: ParamSet = params if params is not None else load_vehicle_params(vehicle)
@@ -130,6 +130,8 @@ class SimCore:
         if kernels is not None:
             self.cascade.use_rate_kernel(kernels.rate_mix6)
             self.cascade.use_attitude_kernel(kernels.attitude_p)
+            self.cascade.use_position_kernel(kernels.position_update)
+            self.cascade.hte.use_kernel(kernels.hover_thrust_fuse)
             self._unit_quat = kernels.unit_quat
         self._wind = self.world.make_wind(self.seed)
         self._rng = random.Random(f"estimate:{self.seed}")

@@ -1,12 +1,17 @@
 """The compiled per-physics-step kernels, when built, and the switch that turns them off.
 
 `sim_bridge/_hotloop.c` holds compiled twins of the Python functions the simulator runs
-every physics step (400 Hz) and every attitude step (200 Hz):
+every physics step (400 Hz), every attitude step (200 Hz) and every position step (100 Hz):
 
 - `rate_mix6`: `Cascade.update_rates_python`, the rate PID and the six-rotor mix;
 - `motor6`: `JSBSimHexa._step6`, the rotor model and the forces handed to JSBSim;
 - `unit_quat`: `jsbsim_model.unit_quat_from_euler`, the attitude loop's quaternion;
-- `attitude_p`: `Cascade.update_attitude_python`, PX4's attitude P law and rate limits.
+- `attitude_p`: `Cascade.update_attitude_python`, PX4's attitude P law and rate limits;
+- `position_update` (`_hotloop_outer.c`): `Cascade.update_position_python` in its common case,
+  PX4's position and velocity control and the attitude of the thrust (100 Hz); outside that
+  case it returns None having changed nothing, and the Python runs;
+- `hover_thrust_fuse` (`_hotloop_outer.c`): `HoverThrustEstimator.fuse_python`, PX4's
+  hover-thrust filter step in air (100 Hz), declining likewise.
 
 Each does the same floating-point operations in the same order as its twin, so a flight gives
 the same bits either way (tests/test_sim_hotloop_compiled.py). The Python code stays the

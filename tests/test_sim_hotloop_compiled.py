@@ -2,7 +2,8 @@
 
 `rate_mix6` is `Cascade.update_rates_python` (rate PID + six-rotor mix), `motor6` is
 `JSBSimHexa._step6` (rotor model + the JSBSim step), `unit_quat` is `unit_quat_from_euler` and
-`attitude_p` is `Cascade.update_attitude_python` (PX4's attitude P law), written in C with the
+`attitude_p` is `Cascade.update_attitude_python` (PX4's attitude P law; the position loop
+and hover-thrust filter have their own file, test_sim_hotloop_outer.py), written in C with the
 same operations in the same order and no fused multiply-add. So every comparison here is
 exact equality: on random inputs that take every branch (saturating mixes, frozen
 integrators, landed, negative and above-limit rotor commands, spin-up and spin-down, airborne
@@ -109,6 +110,8 @@ def test_a_closed_loop_flight_is_the_same_bits_compiled_or_not():
     fast, ref = [mixed_setpoint_flight(800, 2000, compiled=c) for c in (True, False)]
     assert fast._fdm.compiled and not ref._fdm.compiled
     assert fast.cascade.update_attitude == fast.cascade._update_attitude_compiled
+    assert fast.cascade.update_position == fast.cascade._update_position_compiled
+    assert fast.cascade.hte._fuse_kernel is not None and ref.cascade.hte._fuse_kernel is None
     for attr in ("pos_ned_m", "vel_ned_m_s", "q_wxyz", "omega_frd_rad_s"):
         assert getattr(fast.truth, attr).tolist() == getattr(ref.truth, attr).tolist(), attr
     assert fast.rotor_thrusts_n.tolist() == ref.rotor_thrusts_n.tolist()
@@ -194,6 +197,8 @@ def test_the_environment_switch_turns_the_compiled_path_off(monkeypatch):
     assert not core._fdm.compiled
     assert core.cascade.update_rates == core.cascade.update_rates_python
     assert core.cascade.update_attitude == core.cascade.update_attitude_python
+    assert core.cascade.update_position == core.cascade.update_position_python
+    assert core.cascade.hte._fuse_kernel is None
     assert core._unit_quat is unit_quat_from_euler
     monkeypatch.setenv(hotloop.PURE_PYTHON_ENV, "0")
     assert (hotloop.kernels() is not None) == hotloop.built()

@@ -186,7 +186,63 @@ class Cascade:
         self.pc.reset_integral()
 
     # -- outer loops ----------------------------------------------------------------------
-    def update_position(
+    def use_position_kernel(self, position_update) -> None:  # noqa: ANN001 - the kernel
+        """Route `update_position` through the compiled twin of `update_position_python` (the
+        simulator passes `sim_bridge.hotloop.kernels().position_update`)."""
+        self._position_kernel = position_update
+        self.update_position = self._update_position_compiled  # this instance's path
+
+    def _update_position_compiled(
+        self,
+        dt_s: float,
+        pos: Vec,
+        vel: Vec,
+        pos_sp: Vec | None,
+        vel_ff: Vec | None,
+        acc_ff: Vec | None,
+        yaw_sp_rad: float,
+        landed: bool,
+    ) -> tuple[Quat, float]:
+        """`update_position_python` with the arithmetic of its common case in C
+        (`sim_bridge/_hotloop_outer.c`: a position and/or velocity setpoint of finite floats,
+        no acceleration setpoint, finite states); any other input, and a thrust that comes
+        out non-finite (PX4's failsafe setpoint follows), runs the Python, which the kernel
+        leaves untouched when it declines. What is done here before the kernel runs the
+        Python does first too, and doing it twice changes nothing."""
+        if acc_ff is not None:
+            return self.update_position_python(dt_s, pos, vel, pos_sp, vel_ff, acc_ff,
+                                               yaw_sp_rad, landed)
+        g = self.gains
+        prev = self._vel_prev
+        if prev is not None and dt_s > 0.0 and self._veld_dt != dt_s:
+            self._veld_dt = dt_s
+            self._veld_alpha = _lp_alpha(g.veld_lp_hz, dt_s)
+        pc = self.pc
+        pc.hover_thrust = hover = (self.hover_thrust_estimate if g.use_hover_estimate
+                                   else g.thr_hover_param)
+        if landed:
+            pc.reset_integral()
+        out = self._position_kernel(
+            dt_s, self._veld_alpha, prev, pos, vel, self.vel_dot, pos_sp, vel_ff, yaw_sp_rad,
+            hover, pc.pos_p, pc.vel_p, pc.vel_i, pc.vel_d, pc.vel_max_xy, pc.vel_max_up,
+            pc.vel_max_down, pc.tilt_max_rad, pc.thr_min, pc.thr_max, pc.thr_xy_margin,
+            pc.vel_int)
+        if out is None:
+            return self.update_position_python(dt_s, pos, vel, pos_sp, vel_ff, acc_ff,
+                                               yaw_sp_rad, landed)
+        self._vel_prev = vel
+        states = pc.states
+        states.position, states.velocity, states.acceleration = pos, vel, self.vel_dot
+        states.yaw = yaw_sp_rad
+        pc.pos_sp, pc.vel_sp, pc.acc_sp, pc.thr_sp, q_sp, collective = out
+        pc.yaw_sp = yaw_sp_rad
+        pc.yawspeed_sp = 0.0
+        self.setpoint_valid = True
+        if landed:
+            pc.reset_integral()
+        return q_sp, collective
+
+    def update_position_python(
         self,
         dt_s: float,
         pos: Vec,
@@ -264,6 +320,8 @@ class Cascade:
         else:
             body_z = (0.0, 0.0, 1.0)
         return attitude_from_body_z(body_z, yaw_sp_rad), tn
+
+    update_position = update_position_python  # the reference; `use_position_kernel` swaps it
 
     # -- attitude ---------------------------------------------------------------------------
     def use_attitude_kernel(self, attitude_p) -> None:  # noqa: ANN001 - sim_bridge._hotloop's

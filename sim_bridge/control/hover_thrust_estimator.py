@@ -160,6 +160,7 @@ class HoverThrustEstimator:
         self._requested_valid = False
         self._requested_since_s = 0.0
         self._err_init = math.nan
+        self._fuse_kernel = None  # `use_kernel`: the compiled in-air step, if any
         self.set_params(param)
         self.reset()
 
@@ -201,6 +202,29 @@ class HoverThrustEstimator:
         if not valid or self._t_s - self._requested_since_s >= VALID_HYSTERESIS_S:
             self.valid = valid
 
+    def use_kernel(self, hover_thrust_fuse) -> None:  # noqa: ANN001 - the kernel
+        """Run the in-air filter step through its compiled twin (`fuse_python`'s;
+        `sim_bridge._hotloop.hover_thrust_fuse`, which the simulator passes); where it
+        declines (an argument not a float, a division Python would refuse) the Python runs."""
+        self._fuse_kernel = hover_thrust_fuse
+
+    def fuse_python(self, dt_s: float, vel_ned_m_s: tuple[float, float, float],
+                    acc_down_m_s2: float, thrust_up: float) -> None:
+        """The in-air filter step: the prediction, the measurement noise scaled by the speeds
+        above HTE_VZ_THR / HTE_VXY_THR, and the fusion (units as `update`'s)."""
+        ekf = self.ekf
+        ekf.state_var += ekf.process_var * dt_s * dt_s  # ekf.predict(dt_s), written out
+        ekf.dt_s = dt_s
+        vx, vy, vz = vel_ned_m_s
+        # max() written as the builtin compares (max(a, b) = b if b > a else a)
+        coeff_z = abs(vz) - self.vz_thr + 1.0
+        coeff_z = 1.0 if coeff_z < 1.0 else coeff_z
+        coeff_xy = math.hypot(vx, vy) - self.vxy_thr + 1.0
+        coeff_xy = 1.0 if coeff_xy < 1.0 else coeff_xy
+        scale = coeff_z if coeff_z > coeff_xy else coeff_xy
+        ekf.acc_var_scale = scale * scale  # ekf.set_measurement_noise_scale(scale)
+        ekf.fuse_acc_z(-acc_down_m_s2, thrust_up)
+
     def update(self, dt_s: float, armed: bool, landed: bool, height_m: float,
                vel_ned_m_s: tuple[float, float, float], acc_down_m_s2: float,
                thrust_up: float) -> bool:
@@ -218,17 +242,19 @@ class HoverThrustEstimator:
         if (armed and self.in_air and 0.001 < dt_s < 1.0 and math.isfinite(acc_down_m_s2)
                 and math.isfinite(thrust_up)):
             ekf = self.ekf
-            ekf.state_var += ekf.process_var * dt_s * dt_s  # ekf.predict(dt_s), written out
-            ekf.dt_s = dt_s
-            vx, vy, vz = vel_ned_m_s
-            # max() written as the builtin compares (max(a, b) = b if b > a else a)
-            coeff_z = abs(vz) - self.vz_thr + 1.0
-            coeff_z = 1.0 if coeff_z < 1.0 else coeff_z
-            coeff_xy = math.hypot(vx, vy) - self.vxy_thr + 1.0
-            coeff_xy = 1.0 if coeff_xy < 1.0 else coeff_xy
-            scale = coeff_z if coeff_z > coeff_xy else coeff_xy
-            ekf.acc_var_scale = scale * scale  # ekf.set_measurement_noise_scale(scale)
-            ekf.fuse_acc_z(-acc_down_m_s2, thrust_up)
+            k = self._fuse_kernel
+            out = None if k is None else k(
+                dt_s, vel_ned_m_s, self.vz_thr, self.vxy_thr, -acc_down_m_s2, thrust_up,
+                ekf.state_var, ekf.process_var, ekf.hover_thrust, ekf.acc_var, ekf.gate_size,
+                ekf.hover_thrust_min, ekf.hover_thrust_max, ekf._residual_lpf,
+                ekf._signed_ratio_lpf)
+            if out is None:
+                self.fuse_python(dt_s, vel_ned_m_s, acc_down_m_s2, thrust_up)
+            else:
+                ekf.dt_s = dt_s
+                (ekf.state_var, ekf.acc_var_scale, ekf.hover_thrust, ekf.acc_var,
+                 ekf._residual_lpf, ekf._signed_ratio_lpf, ekf.innov, ekf.innov_var,
+                 ekf.innov_test_ratio) = out
             valid = ekf.state_var < VALID_VARIANCE
             if not self.valid:
                 valid = valid and ekf.innov_test_ratio < 1.0
