@@ -39,10 +39,8 @@ PyDoc_STRVAR(rate_mix6_doc,
 static PyObject *rate_mix6(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
 {
     (void)self;
-    if (nargs != 15) {
-        PyErr_Format(PyExc_TypeError, "rate_mix6: 15 arguments expected, got %zd", nargs);
+    if (nargs_ok("rate_mix6", nargs, 15) < 0)
         return NULL;
-    }
     double dt = PyFloat_AsDouble(args[0]);
     if (dt == -1.0 && PyErr_Occurred())
         return NULL;
@@ -168,10 +166,8 @@ PyDoc_STRVAR(motor6_doc,
 static PyObject *motor6(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
 {
     (void)self;
-    if (nargs != 7) {
-        PyErr_Format(PyExc_TypeError, "motor6: 7 arguments expected, got %zd", nargs);
+    if (nargs_ok("motor6", nargs, 7) < 0)
         return NULL;
-    }
     double cmd[6], w[6], k[13];
     PyObject *speeds = args[1], *thrusts = args[2], *setters = args[5];
     if (read_doubles(args[0], cmd, 6, "thrust_cmd_n") < 0 || check_list(speeds, 6, "speeds") < 0
@@ -236,10 +232,8 @@ PyDoc_STRVAR(unit_quat_doc,
 static PyObject *unit_quat(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
 {
     (void)self;
-    if (nargs != 3) {
-        PyErr_Format(PyExc_TypeError, "unit_quat: 3 arguments expected, got %zd", nargs);
+    if (nargs_ok("unit_quat", nargs, 3) < 0)
         return NULL;
-    }
     double roll, pitch, yaw;
     if (as_double(args[0], &roll) < 0 || as_double(args[1], &pitch) < 0
         || as_double(args[2], &yaw) < 0)
@@ -272,10 +266,8 @@ PyDoc_STRVAR(attitude_p_doc,
 static PyObject *attitude_p(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
 {
     (void)self;
-    if (nargs != 6) {
-        PyErr_Format(PyExc_TypeError, "attitude_p: 6 arguments expected, got %zd", nargs);
+    if (nargs_ok("attitude_p", nargs, 6) < 0)
         return NULL;
-    }
     double q[4], d[4], kp[3], lim[3], ff, yw;
     if (read_doubles(args[0], q, 4, "q") < 0 || read_doubles(args[1], d, 4, "q_sp") < 0
         || as_double(args[2], &ff) < 0 || read_doubles(args[3], kp, 3, "att_p") < 0

@@ -87,9 +87,10 @@ static inline int finite_angle(double a)
     return 0;
 }
 
-static inline PyObject *tuple_of(const double *v, Py_ssize_t n)
+/* A new tuple (as_list 0) or list (1) of the n floats v. */
+static inline PyObject *floats_of(const double *v, Py_ssize_t n, int as_list)
 {
-    PyObject *out = PyTuple_New(n);
+    PyObject *out = as_list ? PyList_New(n) : PyTuple_New(n);
     if (out == NULL)
         return NULL;
     for (Py_ssize_t i = 0; i < n; i++) {
@@ -98,9 +99,26 @@ static inline PyObject *tuple_of(const double *v, Py_ssize_t n)
             Py_DECREF(out);
             return NULL;
         }
-        PyTuple_SET_ITEM(out, i, f);
+        if (as_list)
+            PyList_SET_ITEM(out, i, f);
+        else
+            PyTuple_SET_ITEM(out, i, f);
     }
     return out;
+}
+
+static inline PyObject *tuple_of(const double *v, Py_ssize_t n)
+{
+    return floats_of(v, n, 0);
+}
+
+/* 0 when a kernel got the number of arguments it takes, else -1 with a TypeError. */
+static inline int nargs_ok(const char *kernel, Py_ssize_t got, Py_ssize_t takes)
+{
+    if (got == takes)
+        return 0;
+    PyErr_Format(PyExc_TypeError, "%s: %zd arguments expected, got %zd", kernel, takes, got);
+    return -1;
 }
 
 /* _hotloop_outer.c: the position loop and the hover-thrust filter (100 Hz). */

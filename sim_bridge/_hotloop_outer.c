@@ -93,22 +93,6 @@ static int read_f(PyObject *obj, double *out)
     return 1;
 }
 
-static PyObject *list3(const double *v)
-{
-    PyObject *out = PyList_New(3);
-    if (out == NULL)
-        return NULL;
-    for (Py_ssize_t i = 0; i < 3; i++) {
-        PyObject *f = PyFloat_FromDouble(v[i]);
-        if (f == NULL) {
-            Py_DECREF(out);
-            return NULL;
-        }
-        PyList_SET_ITEM(out, i, f);
-    }
-    return out;
-}
-
 /* constrain_xy((v0x, v0y), (v1x, v1y), vmax) into out; 1 done, 0 a division by zero (Python
  * raises), -1 an error from math.hypot. */
 static int constrain_xy(double v0x, double v0y, double v1x, double v1y, double vmax,
@@ -250,17 +234,16 @@ const char position_update_doc[] =
 "One step of PX4's position and velocity control and the attitude of its thrust (NED: m,\n"
 "m/s, m/s^2; thrust normalised; yaw rad): Cascade.update_position_python when the setpoint is\n"
 "a position and/or a velocity of three finite numbers each (pos_sp or vel_sp may be None, not\n"
-"both), without an acceleration setpoint, and the states are finite. vel_dot (the filtered velocity derivative, with alpha when prev_vel is not None and\n"
-"dt_s > 0) and vel_int (the velocity integrators) are updated in place. None, with nothing\n"
-"changed, outside that case or where a result would not be finite: run the Python then.";
+"both), without an acceleration setpoint, and the states are finite. vel_dot (the filtered\n"
+"velocity derivative, with alpha when prev_vel is not None and dt_s > 0) and vel_int (the\n"
+"velocity integrators) are updated in place. None, with nothing changed, outside that case\n"
+"or where a result would not be finite: run the Python then.";
 
 PyObject *position_update(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
 {
     (void)self;
-    if (nargs != 22) {
-        PyErr_Format(PyExc_TypeError, "position_update: 22 arguments expected, got %zd", nargs);
+    if (nargs_ok("position_update", nargs, 22) < 0)
         return NULL;
-    }
     PyObject *vd_list = args[5], *vi_list = args[21];
     if (check_list(vd_list, 3, "vel_dot") < 0 || check_list(vi_list, 3, "vel_int") < 0)
         return NULL;
@@ -395,7 +378,8 @@ PyObject *position_update(PyObject *self, PyObject *const *args, Py_ssize_t narg
     PyObject *out = PyTuple_New(6);
     if (out == NULL)
         return NULL;
-    PyObject *items[6] = {list3(pos_sp), list3(vel_sp), list3(acc_sp), tuple_of(thr, 3),
+    PyObject *items[6] = {floats_of(pos_sp, 3, 1), floats_of(vel_sp, 3, 1),
+                          floats_of(acc_sp, 3, 1), tuple_of(thr, 3),
                           tuple_of(q, 4), PyFloat_FromDouble(tn)};
     for (int i = 0; i < 6; i++) {
         if (items[i] == NULL) {
@@ -432,11 +416,8 @@ const char hover_thrust_fuse_doc[] =
 PyObject *hover_thrust_fuse(PyObject *self, PyObject *const *args, Py_ssize_t nargs)
 {
     (void)self;
-    if (nargs != 15) {
-        PyErr_Format(PyExc_TypeError, "hover_thrust_fuse: 15 arguments expected, got %zd",
-                     nargs);
+    if (nargs_ok("hover_thrust_fuse", nargs, 15) < 0)
         return NULL;
-    }
     double a[15], vel[3];
     for (int i = 0; i < 15; i++) {
         if (i != 1 && !read_f(args[i], &a[i]))

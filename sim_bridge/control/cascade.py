@@ -192,17 +192,9 @@ class Cascade:
         self._position_kernel = position_update
         self.update_position = self._update_position_compiled  # this instance's path
 
-    def _update_position_compiled(
-        self,
-        dt_s: float,
-        pos: Vec,
-        vel: Vec,
-        pos_sp: Vec | None,
-        vel_ff: Vec | None,
-        acc_ff: Vec | None,
-        yaw_sp_rad: float,
-        landed: bool,
-    ) -> tuple[Quat, float]:
+    def _update_position_compiled(self, dt_s: float, pos: Vec, vel: Vec, pos_sp: Vec | None,
+                                  vel_ff: Vec | None, acc_ff: Vec | None, yaw_sp_rad: float,
+                                  landed: bool) -> tuple[Quat, float]:
         """`update_position_python` with the arithmetic of its common case in C
         (`sim_bridge/_hotloop_outer.c`: a position and/or velocity setpoint of finite floats,
         no acceleration setpoint, finite states); any other input, and a thrust that comes
