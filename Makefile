@@ -32,20 +32,27 @@ run: $(VENV)/.installed
 lint: $(STAMP)
 	$(VENV)/bin/ruff check .
 
-# Two passes (docs/testing.md). Pass 1: the tests that never wait on the wall clock (pure,
+# Three passes (docs/testing.md). Pass 1: the tests that never wait on the wall clock (pure,
 # lockstep in-process flights, parsers, web API in lockstep) on TEST_WORKERS pytest-xdist
-# workers (2: this machine's cores). Pass 2, serially: whatever a second worker beside it could
-# starve: the MAVLink wire tests (a simulator child paced at K x wall clock; marker mavlink),
-# the wall-clock measurements (realtime) and Chromium (browser). Both passes run; the target
-# fails if either does. Figures for make bench: out/test-*.xml, out/test-wall.json.
-TEST_SERIAL_MARKS := realtime or browser or mavlink
+# workers (2: this machine's cores). Pass 2, the wire pass: the MAVLink tests whose simulator
+# child is paced at K x wall clock (marker mavlink, neither realtime nor browser) on
+# WIRE_WORKERS workers side by side; each needs a fraction of a core, so two fit beside a
+# busy core, and no CPU-bound lockstep flight runs beside them (STREAMLINE_WIRE_PASS=1 tells
+# the workers so). Pass 3, serially: what shares the cores with nothing: the wall-clock
+# measurements (realtime) and Chromium (browser). Every pass runs; the target fails if any
+# does. Figures for make bench: out/test-*.xml, out/test-wall.json.
+TEST_SERIAL_MARKS := realtime or browser
+TEST_WIRE_MARKS := mavlink and not ($(TEST_SERIAL_MARKS))
 TEST_WORKERS ?= 2
+WIRE_WORKERS ?= 2
 test: setup-dev
 	$(VENV)/bin/ruff check .
 	@mkdir -p out
 	@t0=$$(date +%s); rc=0; \
-	$(VENV)/bin/pytest -q -rs -n $(TEST_WORKERS) --dist worksteal -m "not ($(TEST_SERIAL_MARKS))" \
-		--junitxml=out/test-parallel.xml || rc=$$?; \
+	$(VENV)/bin/pytest -q -rs -n $(TEST_WORKERS) --dist worksteal \
+		-m "not (mavlink or $(TEST_SERIAL_MARKS))" --junitxml=out/test-parallel.xml || rc=$$?; \
+	STREAMLINE_WIRE_PASS=1 $(VENV)/bin/pytest -q -rs -n $(WIRE_WORKERS) --dist worksteal \
+		-m "$(TEST_WIRE_MARKS)" --junitxml=out/test-wire.xml || { r=$$?; [ $$rc -ne 0 ] || rc=$$r; }; \
 	$(VENV)/bin/pytest -q -rs -p no:xdist -m "$(TEST_SERIAL_MARKS)" \
 		--junitxml=out/test-serial.xml || { r=$$?; [ $$rc -ne 0 ] || rc=$$r; }; \
 	echo "{\"wall_s\": $$(( $$(date +%s) - t0 )), \"exit\": $$rc}" > out/test-wall.json; \

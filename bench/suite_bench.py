@@ -3,8 +3,10 @@
     python -m bench.suite_bench [--json] [--junit FILE ...] [--top N]
 
 ``make test`` writes one JUnit XML file per pass (``out/test-parallel.xml``: everything not
-marked ``realtime``, ``browser`` or ``mavlink``, on two xdist workers; ``out/test-serial.xml``:
-those, serially) and the wall time of the whole target (``out/test-wall.json``). This reads those
+marked ``mavlink``, ``realtime`` or ``browser``, on two xdist workers; ``out/test-wire.xml``:
+the ``mavlink`` tests that are neither ``realtime`` nor ``browser``, on two workers side by
+side; ``out/test-serial.xml``: ``realtime`` and ``browser``, serially) and the wall time of
+the whole target (``out/test-wall.json``). This reads those
 files (or the ones given) rather than running the suite again: ``make bench`` stays minutes
 shorter, and the figures are the ones of the run that was judged.
 
@@ -28,7 +30,7 @@ from typing import Any
 from gcs.cli.output import emit_json
 
 OUT = Path(__file__).resolve().parent.parent / "out"
-DEFAULT_JUNIT = (OUT / "test-parallel.xml", OUT / "test-serial.xml")
+DEFAULT_JUNIT = (OUT / "test-parallel.xml", OUT / "test-wire.xml", OUT / "test-serial.xml")
 WALL_FILE = OUT / "test-wall.json"
 TOP = 10
 

@@ -6,12 +6,15 @@ is reproducible. ``make fuzz`` selects the profile ``fuzz``: fresh random exampl
 more of them, to look for new failures; anything it finds is fixed and pinned as a named
 example in the test it came from.
 
-``make test`` runs in two passes (docs/testing.md): everything not marked ``realtime``,
-``mavlink`` or ``browser`` on two pytest-xdist workers, then those serially. A ``realtime``
-test measures the wall clock (a rate, a timeout, a radio's bytes per second) and a ``mavlink``
-test flies a simulator child paced at K x the wall clock with the vehicle's link timers on the
-wall clock, so neither may share the two cores with another test: collected inside an xdist
-worker it is skipped with a reason, never run starved.
+``make test`` runs in three passes (docs/testing.md): everything not marked ``realtime``,
+``mavlink`` or ``browser`` on two pytest-xdist workers; then the ``mavlink`` tests that are
+neither ``realtime`` nor ``browser`` on two workers side by side (``STREAMLINE_WIRE_PASS=1``);
+then ``realtime`` and ``browser`` serially. A ``realtime`` test measures the wall clock (a
+rate, a timeout, a radio's bytes per second), so it shares the cores with no other test; a
+``mavlink`` test flies a simulator child paced at K x the wall clock with the vehicle's link
+timers on the wall clock, so it may share them only with another such test (each needs a
+fraction of a core), never with a CPU-bound lockstep flight. Collected inside a worker where
+it may not run, a test is skipped with a reason, never run starved.
 
 Every test's CPU seconds (this process plus the children it reaped: simulators, CLIs) go into
 its report as the user property ``cpu_s`` (so into ``--junitxml``); wall figures on a shared
@@ -38,9 +41,20 @@ REALTIME_IN_WORKER = (
     "(pytest -m realtime), never beside another xdist worker"
 )
 MAVLINK_IN_WORKER = (
-    "mavlink: a simulator child paced at K x the wall clock, so it runs in make test's serial "
-    "pass (pytest -m mavlink), never beside another xdist worker"
+    "mavlink: a simulator child paced at K x the wall clock, so it runs in make test's wire "
+    "pass (STREAMLINE_WIRE_PASS=1 pytest -n 2 -m mavlink), never beside a lockstep worker"
 )
+BROWSER_IN_WORKER = (
+    "browser: Chromium's processes need the cores, so it runs in make test's serial pass "
+    "(pytest -m browser), never beside another xdist worker"
+)
+NOT_WIRE_IN_WIRE_PASS = (
+    "the wire pass (STREAMLINE_WIRE_PASS=1) runs only mavlink tests side by side; a lockstep "
+    "flight would take a whole core from its neighbour's paced simulator"
+)
+WIRE_PASS_ENV = "STREAMLINE_WIRE_PASS"
+"""Set by make test's second pass: its xdist workers run only K-paced ``mavlink`` tests
+(neither ``realtime`` nor ``browser``), two side by side (docs/testing.md)."""
 
 
 def _cpu_s() -> float:
@@ -62,6 +76,25 @@ REALTIME_ELSEWHERE = (
 node id (prefix) until their own files carry the marker."""
 
 
+def worker_skip_reason(markers: set[str], *, in_worker: bool, wire_pass: bool) -> str | None:
+    """Why a test with these marker names may not run here (None: it may).
+
+    in_worker: inside a pytest-xdist worker (a neighbour runs beside it); wire_pass: the
+    workers run make test's wire pass (``STREAMLINE_WIRE_PASS=1``). Outside a worker
+    everything runs: the serial pass, or a developer's own pytest."""
+    if not in_worker:
+        return None
+    if "realtime" in markers:
+        return REALTIME_IN_WORKER
+    if "browser" in markers:
+        return BROWSER_IN_WORKER
+    if "mavlink" in markers and not wire_pass:
+        return MAVLINK_IN_WORKER
+    if wire_pass and "mavlink" not in markers:
+        return NOT_WIRE_IN_WIRE_PASS
+    return None
+
+
 @pytest.hookimpl(tryfirst=True)  # before -m deselects by marker
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
     for item in items:
@@ -74,11 +107,11 @@ def pytest_runtest_setup(item: pytest.Item):
     item.stash[_CPU0] = _cpu_s()
     # checked here, not at collection: every conftest (tests/clients/ marks its own) has
     # added its markers by now
-    if os.environ.get("PYTEST_XDIST_WORKER"):
-        if item.get_closest_marker("realtime") is not None:
-            pytest.skip(REALTIME_IN_WORKER)
-        if item.get_closest_marker("mavlink") is not None:
-            pytest.skip(MAVLINK_IN_WORKER)
+    names = {m.name for m in item.iter_markers()}
+    reason = worker_skip_reason(names, in_worker=bool(os.environ.get("PYTEST_XDIST_WORKER")),
+                                wire_pass=os.environ.get(WIRE_PASS_ENV) == "1")
+    if reason is not None:
+        pytest.skip(reason)
     yield
 
 

@@ -1,4 +1,4 @@
-"""bench.suite_bench: the suite's figures from pytest's JUnit XML (make test's two passes)."""
+"""bench.suite_bench: the suite's figures from pytest's JUnit XML (make test's passes)."""
 
 from __future__ import annotations
 
