@@ -7,6 +7,7 @@ decide a pass; the guard is tests/conftest.py's ``worker_skip_reason``.
 
 from __future__ import annotations
 
+import functools
 import itertools
 import re
 import shlex
@@ -21,6 +22,7 @@ from tests.conftest import (
     MAVLINK_IN_WORKER,
     NOT_WIRE_IN_WIRE_PASS,
     REALTIME_IN_WORKER,
+    WIRE_PASS_ENV,
     worker_skip_reason,
 )
 
@@ -36,21 +38,22 @@ class Pass:
     junit: str
 
 
-def make_test_passes() -> list[Pass]:
-    """The pytest commands of ``make test``, as make would run them."""
+@functools.cache
+def make_test_passes() -> tuple[Pass, ...]:
+    """The pytest commands of ``make test``, as make would run them (read once per session)."""
     dry = subprocess.run(["make", "-n", "-s", "test"], cwd=REPO, capture_output=True, text=True,
                          check=True).stdout
     # the recipe is one shell line continued with backslashes: join, then split at pytest
     script = dry.replace("\\\n", " ")
+    wire_env = f"{WIRE_PASS_ENV}=1"
     passes = []
-    for cmd in re.findall(r"((?:STREAMLINE_WIRE_PASS=1 )?\S*/pytest [^;|]*)", script):
+    for cmd in re.findall(rf"((?:{wire_env} )?\S*/pytest [^;|]*)", script):
         words = shlex.split(cmd)
         expr = words[words.index("-m") + 1]
         junit = next(w.split("=", 1)[1] for w in words if w.startswith("--junitxml="))
-        in_worker = "-n" in words and words[words.index("-n") + 1] not in ("0",)
-        passes.append(Pass(expr, in_worker and "no:xdist" not in words,
-                           words[0] == "STREAMLINE_WIRE_PASS=1", junit))
-    return passes
+        in_worker = "-n" in words and words[words.index("-n") + 1] != "0"
+        passes.append(Pass(expr, in_worker, words[0] == wire_env, junit))
+    return tuple(passes)
 
 
 def test_make_test_has_the_lockstep_wire_and_serial_passes():
